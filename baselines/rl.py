@@ -38,7 +38,7 @@ _NEEDS = 'pip install "gearbench[rl]" (stable-baselines3, sb3-contrib, torch==2.
 #: Hyper-parameters of the shipped model's training (PPO on the history transform).
 DEFAULTS = {"algo": "PPO", "n_stack": 4, "ewma": (0.3, 0.1, 0.03), "net_arch": (64, 64), "activation": "tanh",
             "lstm_hidden_size": 64, "n_steps": 128, "batch_size": 1024, "n_epochs": 5, "gamma": 0.995,
-            "gae_lambda": 0.95, "learning_rate": 3e-4, "ent_coef": 0.01, "clip_range": 0.2,
+            "gae_lambda": 0.95, "learning_rate": 3e-4, "ent_coef": 0.003, "clip_range": 0.2,
             "normalize_reward": True}
 
 

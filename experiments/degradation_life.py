@@ -10,7 +10,7 @@ Writes a markdown file (included in the README) with
    run-to-failure, operating point changes as in an episode) for four models: constant loads or the default
    load spectrum (peaks), each with and without the threshold.  Per model: the share of pinions broken within
    ``--hours`` operating hours, the propagation time (initiation → breakage), the warning time left once the
-   crack is 0.8 mm deep (about where the monitored features separate from their healthy spread at 10 dB), and,
+   crack is 1.5 mm deep (about where the monitored features separate from their healthy spread at 10 dB), and,
    for the models without threshold, the share of the propagation hours spent at a depth and stress where the
    threshold model would not grow the crack at all (the life that comes from extrapolating Paris' law below
    threshold);
@@ -37,7 +37,7 @@ from gearbench.envs.evaluation import EVALUATION_BANK_SEED, evaluation_seeds, ru
 from gearbench.envs.gear_inspection import GearInspectionEnv
 from gearbench.envs.policies import Policy
 
-DETECT_DEPTH = 0.8e-3
+DETECT_DEPTH = 1.5e-3
 THRESHOLD = 6.0  # ΔK_th of the default model (MPa √m), to tell the sub-threshold hours of the plain-Paris runs
 ORACLE_DEPTH = 0.6e-3
 

@@ -38,7 +38,7 @@ Model
    * Δσ_e (``fatigue_limit_range``) = 1000 MPa: the pulsating (R = 0) bending endurance limit of
      un-notched case-hardened wrought steel, σ_FE = Y_ST·σ_Flim = 2 × 500 MPa (ISO 6336-5, quality
      MQ).  The root stress below already carries the fillet's stress concentration, like ISO's σ_F,
-     so it is compared with the un-notched limit.  a_EH = 9.2 µm with these values.
+     so it is compared with the un-notched limit.  a_EH = 9.1 µm with these values.
    * C log-normal, median ``paris_c_median`` = 5e-12 (m/cycle)/(MPa·√m)^m, log-std
      ``paris_c_log_std`` = 0.3 (assumed scatter).  Barsom & Rolfe give C = 6.9e-12, m = 3.0 for
      ferrite–pearlite steels and C = 1.35e-10, m = 2.25 for martensitic steels in the same units;
@@ -69,8 +69,10 @@ Model
 4. **Failure** (tooth breakage) when the depth reaches ``critical_depth`` (m) or when
    K_max = F(α)·σ·sqrt(π·a) ≥ K_IC (``fracture_toughness`` = 60 MPa·√m, an assumed value in the range
    commonly quoted for the core of case-carburised gear steels, roughly 50–100 MPa·√m).  The
-   critical depth must lie below the mesh-stiffness model's limit hc/sin αc (1.94 mm for set A):
-   ``ValueError`` otherwise.
+   critical depth must lie below the mesh-stiffness model's limit hc/sin αc (``ValueError``
+   otherwise); the default, 2.6 mm, is 90 % of that limit for set A (hc from the trochoid root beam of
+   SIMULATOR_VERSION 3), so that the crack reaches the depths where the monitored features show it
+   (from about 1.5 mm at 10 dB) before it breaks the tooth.
 
 How much of the life the threshold removes at the default loads, and why the environment's loads
 are what they are: ``python experiments/degradation_life.py`` (docs/policies/life.md).

@@ -43,15 +43,23 @@ TRAINING_BANK_SEEDS = (1, 2, 3, 4)
 EVALUATION_BANK_SEED = 100
 
 
+def _check_declarations() -> None:
+    """The declared ranges are disjoint (checked at import: a wrong edit of the constants fails loudly)."""
+    banks = [TUNING_BANK_SEED, EVALUATION_BANK_SEED, *TRAINING_BANK_SEEDS]
+    if (TUNE_SEED0 + MAX_TUNE_EPISODES > TRAIN_SEED0 or TRAIN_SEED0 + MAX_TRAIN_ENVS > EVAL_SEED0
+            or len(set(banks)) != len(banks)):
+        raise RuntimeError("gearbench.envs.evaluation: the declared seed ranges or bank seeds overlap")
+
+
+_check_declarations()
+
+
 def check_seed_ranges(n_tune: int = 0, n_eval: int = 0, n_train_envs: int = 0) -> None:
-    """``ValueError`` when the tuning, training or evaluation episode seeds would overlap."""
+    """``ValueError`` when more tuning episodes or training environments are asked for than their declared
+    ranges hold (the seeds would reach the next range)."""
     v.integer("n_tune", n_tune, lo=0, hi=MAX_TUNE_EPISODES)
     v.integer("n_train_envs", n_train_envs, lo=0, hi=MAX_TRAIN_ENVS)
     v.integer("n_eval", n_eval, lo=0)
-    assert TUNE_SEED0 + MAX_TUNE_EPISODES <= TRAIN_SEED0
-    assert TRAIN_SEED0 + MAX_TRAIN_ENVS <= EVAL_SEED0
-    banks = {TUNING_BANK_SEED, EVALUATION_BANK_SEED, *TRAINING_BANK_SEEDS}
-    assert len(banks) == 2 + len(TRAINING_BANK_SEEDS)
 
 
 def tuning_seeds(n: int) -> list[int]:

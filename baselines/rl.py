@@ -200,7 +200,7 @@ class LearnedPolicy(Policy):
 
 
 # ---------------------------------------------------------------------------------------------- training
-def train(out, env_kwargs: dict | None = None, total_timesteps: int = 3_000_000, n_envs: int = 32,
+def train(out, env_kwargs: dict | None = None, total_timesteps: int = 6_000_000, n_envs: int = 32,
           bank_seeds=TRAINING_BANK_SEEDS, seed: int = TRAIN_SEED0, progress: bool = True, **hyper) -> dict:
     """Train a learned policy on the bank fidelity and save it to ``out`` (.npz + .json).
 

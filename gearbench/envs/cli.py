@@ -55,7 +55,7 @@ def register(subparsers) -> None:
     t = sub.add_parser("train", help="train the learned policy (stable-baselines3 PPO or RecurrentPPO, CPU)",
                        description="Train the learned policy on the training banks (several noise seeds).",
                        formatter_class=fmt)
-    t.add_argument("--timesteps", type=int, default=3_000_000, help="environment steps of training")
+    t.add_argument("--timesteps", type=int, default=6_000_000, help="environment steps of training")
     t.add_argument("--n-envs", type=int, default=32, help="environments stepped together (bank seeds cycled)")
     t.add_argument("--algo", default="PPO", choices=("PPO", "RecurrentPPO"),
                    help="PPO on the scaled history, or the LSTM policy of sb3-contrib")
@@ -323,7 +323,8 @@ def _table(records: dict, bias: dict | None = None, eval_bank: int | None = None
         if best:
             d = _paired(records[ln], records[best])
             goals.append(f"beats the best heuristic ({best}) by at least 3 paired standard errors: "
-                         f"{'yes' if d['z'] <= -3 else 'no'} ({-d['z']:.1f} SE{' better' if d['z'] < 0 else ' worse'})")
+                         f"{'yes' if d['z'] <= -3 else 'no'} ({abs(d['z']):.1f} paired SE "
+                         f"{'cheaper' if d['z'] < 0 else 'dearer'})")
         for rn in ref:
             rel = records[ln]["metrics"]["cost_per_hour"] / records[rn]["metrics"]["cost_per_hour"] - 1
             goals.append(f"within 10 % of the cost of the reference {rn}: {'yes' if rel <= 0.10 else 'no'} "

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: unit (first component below gearbench; "" = the package's __init__) -> layer, lowest first
 LAYERS = {
-    "_validate": 0, "_io": 0, "plotting": 0,
+    "_validate": 0, "_io": 0, "_jit": 0, "plotting": 0,
     "geometry": 1, "signals": 1,
     "presets": 2, "crack": 2,
     "stiffness": 3, "fem": 3,
@@ -41,9 +41,6 @@ KNOWN_UPWARD: dict[tuple[str, str], str] = {
     ("gearbench.bench.models", "baselines.chance"): "bench/base branches: registration by entry point only",
     ("gearbench.bench.models", "baselines.registry"): "bench/base branches: registration by entry point only",
     ("gearbench.bench.models", "baselines.threshold"): "bench/base branches: registration by entry point only",
-    # feat: the `features` command moves from signals/cli.py to features/cli.py
-    ("gearbench.signals.cli", "gearbench.features"): "feat branch: features command into features/cli.py",
-    ("gearbench.signals.cli", "gearbench.presets"): "feat branch: features command into features/cli.py",
 }
 
 #: (baselines module, private gearbench name) -> why.  Same rules as KNOWN_UPWARD.

@@ -11,73 +11,86 @@ name                        transformer
 rms, kurtosis, skewness,    :mod:`.statistical` — one statistic of the raw, TSA,
 peak, peak_to_peak,         difference or residual signal (``signal=`` parameter)
 crest_factor, m6a, m8a,
-fm0, fm4, na4, energy_ratio
+fm0, fm4, na4, na4_star,
+energy_ratio,
+energy_operator
 sidebands                   :class:`.sidebands.SidebandFeatures` (peak / sum per harmonic)
 sideband_index,             TSA first-order sidebands of the mesh fundamental
 sideband_level_factor
+demodulation, nb4           :mod:`.demodulation` — narrowband AM/PM of the TSA (McFadden),
+                            NB4 with a fitted healthy baseline
+kurtogram,                  :mod:`.envelope` — best band of the fast kurtogram, squared
+envelope_spectrum           envelope spectrum at the shaft orders
+wavelet_packets             :mod:`.wavelet` — relative wavelet-packet band energies
 segment_stft_shift          :class:`.stft.SegmentSTFTShift` (Paper VI third-peak shift)
 standard                    :class:`.standard.StandardFeatures` (statistical + sidebands)
+diagnostic                  :class:`.diagnostic.DiagnosticFeatures` (demodulation, energy
+                            operator, wavelet packets, kurtogram, envelope spectrum)
 ==========================  ===========================================================
+
+Records with NaN/inf samples or constant records give NaN rows and a :class:`FeatureWarning`
+naming them (:func:`check_records` lists them).
 """
 
 from __future__ import annotations
 
-from ._stats import crest_factor, kurtosis, rms, skewness
-from .sidebands import SidebandFeatures, SidebandIndex, SidebandLevelFactor
-from .standard import StandardFeatures
-from .statistical import (
-    FM0,
-    FM4,
-    M6A,
-    M8A,
-    NA4,
-    RMS,
-    CrestFactor,
-    EnergyRatio,
-    Kurtosis,
-    Peak,
-    PeakToPeak,
-    Skewness,
-)
-from .stft import (
-    ContactSegments,
-    SegmentSTFTShift,
-    block_peak_frequencies,
-    contact_segments,
-    matrix_pencil,
-    peak_frequency,
-    segments_from_edges,
-)
+import importlib
 
+# public name -> submodule; imported on first use (PEP 562), so that ``gearbench.features.cli``
+# (and ``gearbench --help``) does not import scikit-learn
 #: Version of the feature definitions: bump when a feature's definition changes.  Every cache and
 #: record derived from features carries it (the benchmark's feature table, the environment's
 #: feature banks); ``gearbench.bench.featurize.FEATURES_VERSION`` re-exports it.
-FEATURES_VERSION = "1"
+FEATURES_VERSION = "2"
 
-_REGISTRY = {
-    "rms": RMS, "kurtosis": Kurtosis, "skewness": Skewness, "peak": Peak, "peak_to_peak": PeakToPeak,
-    "crest_factor": CrestFactor, "m6a": M6A, "m8a": M8A, "fm0": FM0, "fm4": FM4, "na4": NA4,
-    "energy_ratio": EnergyRatio, "sidebands": SidebandFeatures, "sideband_index": SidebandIndex,
-    "sideband_level_factor": SidebandLevelFactor, "segment_stft_shift": SegmentSTFTShift,
-    "standard": StandardFeatures,
+_LAZY = {
+    "crest_factor": "._stats", "kurtosis": "._stats", "rms": "._stats", "skewness": "._stats",
+    "FeatureWarning": ".base", "check_records": ".base",
+    "NB4": ".demodulation", "NarrowbandDemodulation": ".demodulation",
+    "DiagnosticFeatures": ".diagnostic",
+    "EnvelopeSpectrum": ".envelope", "KurtogramFeatures": ".envelope",
+    "SidebandFeatures": ".sidebands", "SidebandIndex": ".sidebands", "SidebandLevelFactor": ".sidebands",
+    "StandardFeatures": ".standard",
+    **{n: ".statistical" for n in ("FM0", "FM4", "M6A", "M8A", "NA4", "RMS", "CrestFactor", "EnergyOperator",
+                                   "EnergyRatio", "Kurtosis", "NA4Star", "Peak", "PeakToPeak", "Skewness")},
+    **{n: ".stft" for n in ("ContactSegments", "SegmentSTFTShift", "block_peak_frequencies", "contact_segments",
+                            "matrix_pencil", "peak_frequency", "segments_from_edges")},
+    "WaveletPacketEnergy": ".wavelet",
 }
+
+_REGISTRY_NAMES = {
+    "rms": "RMS", "kurtosis": "Kurtosis", "skewness": "Skewness", "peak": "Peak", "peak_to_peak": "PeakToPeak",
+    "crest_factor": "CrestFactor", "m6a": "M6A", "m8a": "M8A", "fm0": "FM0", "fm4": "FM4", "na4": "NA4",
+    "na4_star": "NA4Star", "energy_ratio": "EnergyRatio", "energy_operator": "EnergyOperator",
+    "sidebands": "SidebandFeatures", "sideband_index": "SidebandIndex", "sideband_level_factor": "SidebandLevelFactor",
+    "demodulation": "NarrowbandDemodulation", "nb4": "NB4", "kurtogram": "KurtogramFeatures",
+    "envelope_spectrum": "EnvelopeSpectrum", "wavelet_packets": "WaveletPacketEnergy",
+    "segment_stft_shift": "SegmentSTFTShift", "standard": "StandardFeatures", "diagnostic": "DiagnosticFeatures",
+}
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
 
 
 def names() -> list[str]:
     """Registered feature names, sorted."""
-    return sorted(_REGISTRY)
+    return sorted(_REGISTRY_NAMES)
 
 
 def get(name: str, **params):
     """A new transformer ``name`` built with ``params`` (``ValueError`` for an unknown name)."""
-    if name not in _REGISTRY:
+    if name not in _REGISTRY_NAMES:
         raise ValueError(f"feature name = {name!r} is not one of {names()}")
-    return _REGISTRY[name](**params)
+    return __getattr__(_REGISTRY_NAMES[name])(**params)
 
 
-__all__ = ["FEATURES_VERSION",
-           "FM0", "FM4", "M6A", "M8A", "NA4", "RMS", "ContactSegments", "CrestFactor", "EnergyRatio",
-           "Kurtosis", "Peak", "PeakToPeak", "SegmentSTFTShift", "SidebandFeatures", "SidebandIndex",
-           "SidebandLevelFactor", "Skewness", "StandardFeatures", "block_peak_frequencies",
-           "contact_segments", "crest_factor", "get", "kurtosis", "matrix_pencil", "names", "peak_frequency", "rms",
-           "segments_from_edges", "skewness"]
+__all__ = sorted([*_LAZY, "FEATURES_VERSION", "get", "names"])

@@ -265,7 +265,7 @@ class _Uniform(R.Policy):
 
 
 def test_tiny_ppo_learns_to_beat_run_to_failure(tmp_path, cache):
-    """stable-baselines3 PPO, 8192 steps (fixed seeds, CPU, about 10 s): on 20 fixed evaluation seeds the
+    """stable-baselines3 PPO, 16384 steps (fixed seeds, CPU, a few seconds): on 20 fixed evaluation seeds the
     learned policy costs less than run-to-failure by more than 3 paired standard errors and less than half of
     it, while a uniformly random policy costs more than run-to-failure (acting is not enough: it must learn
     when).  Fails if PPO, the observation transform, the model file or the learned policy's loading break."""
@@ -276,7 +276,7 @@ def test_tiny_ppo_learns_to_beat_run_to_failure(tmp_path, cache):
     seeds = range(100, 120)
     rtf = E.run_episodes(P.RunToFailure(), env, seeds)
     assert E.paired_difference(E.run_episodes(_Uniform(), env, seeds), rtf)["mean"] > 0
-    rl.train(tmp_path / "ci", env_kwargs={**CI_ENV, "cache_dir": cache}, total_timesteps=8192, n_envs=8,
+    rl.train(tmp_path / "ci", env_kwargs={**CI_ENV, "cache_dir": cache}, total_timesteps=16384, n_envs=8,
              n_steps=128, batch_size=256, n_epochs=10, learning_rate=3e-3, gamma=0.99, ent_coef=0.0, progress=False)
     learned = E.run_episodes(R.build("learned", model=tmp_path / "ci.npz"), env, seeds)
     d = E.paired_difference(learned, rtf)

@@ -327,7 +327,7 @@ class BeliefState(Policy):
 
 def _grid() -> list[dict]:
     return [{"replace_threshold": r, "inspect_threshold": i, "lookahead": h}
-            for h in (10, 30) for r in (0.2, 0.3, 0.5, 0.7) for i in (None, 0.1, 0.2)]
+            for h in (10, 30) for r in (0.2, 0.3, 0.5, 0.7) for i in (None, 0.05, 0.1, 0.2, 0.3)]
 
 
 register("belief_state", BeliefState, param_grid=_grid(), kind="reference",

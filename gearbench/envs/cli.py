@@ -36,7 +36,7 @@ def register(subparsers) -> None:
                        description="Tune on the tuning bank, evaluate on the evaluation bank (disjoint seeds "
                                    "and banks), paired comparisons and bank bias.", formatter_class=fmt)
     e.add_argument("--episodes", type=int, default=1000, help="evaluation episodes per policy")
-    e.add_argument("--tune-episodes", type=int, default=100, help="tuning episodes per grid point")
+    e.add_argument("--tune-episodes", type=int, default=200, help="tuning episodes per grid point")
     e.add_argument("--out", default=DEFAULT_OUT, help="output folder (records, tuning.json, table, chart)")
     e.add_argument("--model", default=SHIPPED_MODEL,
                    help="model of the learned policy (<name>.npz + <name>.json, written by `policy train`)")

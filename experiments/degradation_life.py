@@ -10,7 +10,7 @@ Writes a markdown file (included in the README) with
    run-to-failure, operating point changes as in an episode) for four models: constant loads or the default
    load spectrum (peaks), each with and without the threshold.  Per model: the share of pinions broken within
    ``--hours`` operating hours, the propagation time (initiation → breakage), the warning time left once the
-   crack is 1.5 mm deep (about where the monitored features separate from their healthy spread at 10 dB), and,
+   crack is 1.5 mm deep (where the crack features are clear of their healthy spread at 10 dB), and,
    for the models without threshold, the share of the propagation hours spent at a depth and stress where the
    threshold model would not grow the crack at all (the life that comes from extrapolating Paris' law below
    threshold);

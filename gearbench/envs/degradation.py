@@ -71,8 +71,9 @@ Model
    commonly quoted for the core of case-carburised gear steels, roughly 50–100 MPa·√m).  The
    critical depth must lie below the mesh-stiffness model's limit hc/sin αc (``ValueError``
    otherwise); the default, 2.6 mm, is 90 % of that limit for set A (hc from the trochoid root beam of
-   SIMULATOR_VERSION 3), so that the crack reaches the depths where the monitored features show it
-   (from about 1.5 mm at 10 dB) before it breaks the tooth.
+   SIMULATOR_VERSION 3 on), so that the crack reaches the depths where the monitored features show it
+   at 10 dB (``python experiments/degradation_life.py`` gives the warning time left) before it breaks
+   the tooth.
 
 How much of the life the threshold removes at the default loads, and why the environment's loads
 are what they are: ``python experiments/degradation_life.py`` (docs/policies/life.md).

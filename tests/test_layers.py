@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: unit (first component below gearbench; "" = the package's __init__) -> layer, lowest first
 LAYERS = {
-    "_validate": 0, "_io": 0, "plotting": 0,
+    "_validate": 0, "_io": 0, "_jit": 0, "plotting": 0,
     "geometry": 1, "signals": 1,
     "presets": 2, "crack": 2,
     "stiffness": 3, "fem": 3,
@@ -36,10 +36,7 @@ LAYERS = {
 
 #: (importing module, imported module or a prefix of it) -> why it is still there.  Remove an entry when
 #: its edge is gone (the test says so).
-KNOWN_UPWARD: dict[tuple[str, str], str] = {
-    # env: the policy harness moves into gearbench/envs, PPO into baselines/rl.py (issue 14)
-    ("gearbench.envs.cli", "baselines.policies"): "env branch: evaluation harness into gearbench.envs",
-}
+KNOWN_UPWARD: dict[tuple[str, str], str] = {}
 
 #: (baselines module, private gearbench name) -> why.  Same rules as KNOWN_UPWARD.
 KNOWN_PRIVATE: dict[tuple[str, str], str] = {}

@@ -44,11 +44,10 @@ import warnings
 
 import numpy as np
 
+from ..features import FEATURES_VERSION  # the version lives with the features; re-exported here
 from . import cache
 
 FEATURE_EXCLUDE = re.compile(r"na4")
-#: bump when a feature's definition changes: it keys the cache file and goes into every result
-FEATURES_VERSION = "2"
 #: band of the third FRF peak (Hz), see the module docstring
 STFT_BAND = (8000.0, 16000.0)
 #: parameters of the table's transformers (fs, shaft frequency and teeth come from the dataset)

@@ -56,9 +56,12 @@ def cmd_simulate(args) -> int:
     print(f"{len(recs)} cases, {recs[0].n_samples} samples each at {args.fs:g} Hz; substeps "
           f"{prov['substeps']}, error estimate {prov['error_estimate']}; {prov['wall_time_s']:.2f} s")
     if args.out:
-        np.savez_compressed(
-            args.out, yp=np.stack([r.yp for r in shown]), healthy=healthy.yp, angle=shown[0].angle,
-            fs=args.fs, cases=np.array(idx), provenance=json.dumps(prov, default=str))
+        from .._io import atomic_path
+        with atomic_path(args.out) as tmp:
+            with open(tmp, "wb") as fh:        # a file object: savez would append ".npz" to the temporary name
+                np.savez_compressed(
+                    fh, yp=np.stack([r.yp for r in shown]), healthy=healthy.yp, angle=shown[0].angle,
+                    fs=args.fs, cases=np.array(idx), provenance=json.dumps(prov, default=str))
         print(f"wrote {args.out}")
     if args.plot:
         from .plots import plot_records
@@ -116,7 +119,7 @@ def register(subparsers) -> None:
     p.add_argument("--fs", type=float, default=200e3, help="sampling rate (Hz)")
     p.add_argument("--snr", type=float, default=None, help="measurement noise SNR (dB)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--method", type=int, default=1, choices=(1, 2, 3))
+    p.add_argument("--method", type=int, default=3, choices=(1, 2, 3))
     p.add_argument("--out", default=None, help="write signals to this .npz")
     p.add_argument("--plot", default=None, metavar="DIR", help="write time/spectrum/residual PNGs")
     p.set_defaults(func=cmd_simulate)

@@ -38,6 +38,11 @@ import importlib
 
 # public name -> submodule; imported on first use (PEP 562), so that ``gearbench.features.cli``
 # (and ``gearbench --help``) does not import scikit-learn
+#: Version of the feature definitions: bump when a feature's definition changes.  Every cache and
+#: record derived from features carries it (the benchmark's feature table, the environment's
+#: feature banks); ``gearbench.bench.featurize.FEATURES_VERSION`` re-exports it.
+FEATURES_VERSION = "2"
+
 _LAZY = {
     "crest_factor": "._stats", "kurtosis": "._stats", "rms": "._stats", "skewness": "._stats",
     "FeatureWarning": ".base", "check_records": ".base",
@@ -88,4 +93,4 @@ def get(name: str, **params):
     return __getattr__(_REGISTRY_NAMES[name])(**params)
 
 
-__all__ = sorted([*_LAZY, "get", "names"])
+__all__ = sorted([*_LAZY, "FEATURES_VERSION", "get", "names"])

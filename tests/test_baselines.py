@@ -112,8 +112,10 @@ def test_every_declared_grid_point_builds_its_model():
     names = models.builtin_names()  # loads the plug-in registry
     assert models.param_grid("cnn") and models.param_grid("logreg") and models.param_grid("condnorm")
     for name in names:
+        if name == "threshold":  # a family (threshold:<feature>), not a model
+            continue
         grid = models.param_grid(name)
-        kinds, factory = models.resolve(name)
+        factory = models.resolve(name).build
         keys = sorted(grid)
         for values in itertools.product(*(grid[k] for k in keys)):
             params = dict(zip(keys, values, strict=True))

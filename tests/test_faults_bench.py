@@ -262,3 +262,19 @@ def test_unknown_and_unsuitable_models_are_named():
         registry.resolve("no_such_model")
     with pytest.raises(TypeError, match="without decision_function or predict_proba"):
         registry.check_estimator_like(registry.resolve("mean").build({}, 0), "mean", "detect")
+
+
+def test_parallel_jobs_write_the_same_records_as_one_process(tmp_path, data_root):
+    """``--jobs 2`` (spawned processes, one thread each) gives every record the same key and scores."""
+    models = '[[models]]\nname = "random"\n[[models]]\nname = "logreg"\n[[models]]\nname = "threshold:raw_rms"'
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir(), two.mkdir()
+    assert main(["run", str(_config(one, "p", models=models, root=data_root)), "--workers", "1"]) == 0
+    assert main(["run", str(_config(two, "p", models=models, root=data_root)), "--workers", "1",
+                 "--jobs", "2"]) == 0
+    r1, m1 = runner.load_results(one / "res")
+    r2, m2 = runner.load_results(two / "res")
+    assert [r["key"] for r in r1] == [r["key"] for r in r2] and len(r1) == 3
+    for a, b in zip(r1, r2, strict=True):
+        assert a["test"] == b["test"] and a["folds"][0]["thresholds"] == b["folds"][0]["thresholds"]
+    assert m2["computed"] == 3

@@ -91,7 +91,7 @@ def _cmd_run(args) -> int:
               "rank comparison and aggregate scores (pip install 'gearbench[bench]')", file=sys.stderr)
     t0 = time.perf_counter()
     try:
-        run(cfg, scheduler=args.scheduler, workers=args.workers)
+        run(cfg, scheduler=args.scheduler, workers=args.workers, jobs=args.jobs)
     except ModelError as exc:
         if getattr(args, "verbose", False) or getattr(args, "traceback", False):
             raise
@@ -155,6 +155,8 @@ def register(sub) -> None:
     r.add_argument("config", help="benchmark config (TOML), e.g. experiments/quick.toml")
     r.add_argument("--workers", type=int, default=None,
                    help="local processes for building datasets (None: all cores)")
+    r.add_argument("--jobs", type=int, default=1,
+                   help="processes fitting models in parallel, one thread each (1: in this process)")
     r.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler for building datasets")
     r.set_defaults(func=_cmd_run)
     lb = sub.add_parser("leaderboard", help="render a run's results to Markdown, HTML and PNG", formatter_class=fmt,

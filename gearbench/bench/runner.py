@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from .. import _validate as v
 from .._io import write_json
 from ..datasets import Dataset, build
 from . import metrics
@@ -338,7 +339,8 @@ def config_digest(cfg: BenchmarkConfig) -> str:
     return hashlib.sha256(canonical(cfg.model_dump(mode="json", by_alias=True)).encode()).hexdigest()
 
 
-def run(config, *, progress: bool = True, scheduler: str | None = None, workers: int | None = None) -> dict:
+def run(config, *, progress: bool = True, scheduler: str | None = None, workers: int | None = None,
+        jobs: int = 1) -> dict:
     """Run a benchmark config (path or :class:`BenchmarkConfig`); write and return the run manifest (the
     records themselves: :func:`load_results`, so that a large run does not hold them all in memory).
 
@@ -346,7 +348,12 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     SHA-256) and the timings: ``build_s`` (datasets and features), ``run_s`` (fitting and scoring), wall
     clock and CPU (``*_cpu_s``: every thread of the process and its dataset workers, so other jobs on the
     machine barely change it), with how many records were ``computed`` and how many ``reused`` from earlier runs.
+
+    ``workers``: processes building datasets (None: all cores).  ``jobs``: processes fitting models, one
+    (task, model, seed) each at a time, every one limited to one BLAS/OpenMP/torch thread (1: in this
+    process, threads as the libraries choose).  Records do not depend on either: seeds are explicit.
     """
+    jobs_n = jobs
     from tqdm import tqdm
 
     cfg = config if isinstance(config, BenchmarkConfig) else load_config(config)
@@ -365,9 +372,13 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     listed, reused = [], 0
     jobs = [(t, m, s) for t in cfg.tasks for m in cfg.models for s in bench.seeds
             if m.tasks is None or t.name in m.tasks]
-    for t, m, s in tqdm(jobs, desc=f"run {bench.name}", disable=not progress):
-        ds, inputs = opened[t.dataset]
-        rec = run_one(task_registry.get(t.name), ds, inputs, m, s, out, benchmark=bench.name)
+    jobs_n = v.integer("jobs", jobs_n, lo=1)
+    if jobs_n == 1:
+        results = (run_one(task_registry.get(t.name), *opened[t.dataset], m, s, out, benchmark=bench.name)
+                   for t, m, s in tqdm(jobs, desc=f"run {bench.name}", disable=not progress))
+    else:
+        results = _run_parallel(jobs, opened, out, bench.name, jobs_n, progress)
+    for (t, m, s), rec in zip(jobs, results, strict=True):
         if rec:
             reused += bool(rec.pop("reused", False))
             rel = Path(t.name) / model_folder(m.display) / f"seed{s}-{rec['key'][:16]}.json"
@@ -381,6 +392,55 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
                 "records": listed}
     write_json(out / MANIFEST, manifest, indent=1)
     return manifest
+
+
+_WORKER_INPUTS: dict = {}
+
+
+def _worker_init(folders: dict) -> None:
+    """Job process: one thread per numerical library (two cores, two jobs: no oversubscription), then
+    open every dataset and its (cached) feature table."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"  # read by torch and by libraries not yet loaded
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+    logging.basicConfig(level=logging.WARNING)
+    for name, folder in folders.items():
+        ds = Dataset.open(folder)
+        _WORKER_INPUTS[name] = (ds, Inputs(ds, featurize(ds, progress=False)))
+
+
+def _worker_job(task_name: str, dataset: str, entry, seed: int, out: Path, benchmark: str):
+    ds, inputs = _WORKER_INPUTS[dataset]
+    rec = run_one(task_registry.get(task_name), ds, inputs, entry, seed, out, benchmark=benchmark)
+    return None if rec is None else {"key": rec["key"], "reused": bool(rec.get("reused", False))}
+
+
+def _run_parallel(jobs, opened, out, benchmark, n, progress):
+    """``run_one`` of every job in ``n`` spawned processes; results in job order.  Synchronous residuals
+    (shared by several models) are cached by this process first, so the jobs only read them."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm import tqdm
+
+    for t, m in {(t.dataset, m.name): (t, m) for t, m, _s in jobs}.values():
+        resolved = model_registry.resolve(m.name, m.params, m.import_)
+        probe = resolved.build({}, 0)
+        if getattr(probe, "input_kind", "features") != "features":
+            opened[t.dataset][1].get(probe.input_kind)
+    folders = {name: str(ds.folder) for name, (ds, _inputs) in opened.items()}
+    with ProcessPoolExecutor(max_workers=min(n, len(jobs)) or 1, mp_context=mp.get_context("spawn"),
+                             initializer=_worker_init, initargs=(folders,)) as ex:
+        futures = [ex.submit(_worker_job, t.name, t.dataset, m, s, out, benchmark) for t, m, s in jobs]
+        bar = tqdm(total=len(futures), desc=f"run {benchmark} ({n} jobs)", disable=not progress)
+        from concurrent.futures import as_completed
+
+        for _f in as_completed(futures):
+            bar.update()
+        bar.close()
+        return [f.result() for f in futures]
 
 
 def _file_sha256(path: Path) -> str:

@@ -24,6 +24,7 @@ import gearbench as gb
 from gearbench._io import write_text
 from gearbench.fem import reference as R
 from gearbench.plotting import save, subplots
+from gearbench.stiffness.mesh import DEFAULT_METHOD
 from gearbench.stiffness.pair import pair_terms
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "fem"
@@ -298,9 +299,10 @@ def summary(sets, cracks, km4, worst) -> str:
                      f"{np.abs(errs[('parallel', 'base', 'crossing')]).max():.1f} %.")
     for name, (fem_d, _pem_d, summ) in cracks.items():
         sy = gb.presets.get(name)
-        dv = [v for v in summ if (v[0], v[1]) == (sy.root_model, sy.crack_start) and v[2] == 1][0]
+        dv = [v for v in summ if (v[0], v[1]) == (sy.root_model, sy.crack_start) and v[2] == DEFAULT_METHOD][0]
         best = min(summ, key=lambda v: np.nanmax(summ[v]))
-        lines.append(f"- Set {name}, cracked: default (method 1) differs from the FEM's stiffness change by at most "
+        lines.append(f"- Set {name}, cracked: default (method {DEFAULT_METHOD}) differs from the FEM's stiffness "
+                     "change by at most "
                      + ", ".join(f"{x:.1f}" for x in summ[dv]) + " percentage points at "
                      + ", ".join(f"{d:g}" for d in sorted(fem_d)) + f" mm; best variant {CODE[best[0]]}/{best[1][0]}/"
                      f"m{best[2]} (max {np.nanmax(summ[best]):.1f} pp).")

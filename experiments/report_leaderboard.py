@@ -195,6 +195,39 @@ def analysis_markdown(board, ear, shifts, dep) -> str:
     return "\n".join(lines)
 
 
+#: the baselines of the second round (issue 15): each is compared with the best model of the first round
+NEW_BASELINES = ("minirocket", "minirocket_depth", "multirocket", "multirocket_depth", "condnorm", "na4star",
+                 "nb4star", "threshold:demod_dom_pm_peak", "threshold:demod_dom_fm_peak",
+                 "threshold:residual_energy_operator_kurtosis")
+
+
+def new_against_previous(board) -> list:
+    """Per task: every new baseline minus the best earlier model, paired on the same unit resamples."""
+    out = []
+    for tr in board.tasks.values():
+        s = 1 if leaderboard.SCORES[tr.main][1] is not False else -1
+        old = [m for m in tr.models if m.model not in NEW_BASELINES and m.model not in ("random", "mean")]
+        new = [m for m in tr.models if m.model in NEW_BASELINES]
+        if not old or not new:
+            continue
+        prev = old[0]  # tr.models is sorted best first
+        parts = []
+        for m in new:
+            if m.rows_key != prev.rows_key:
+                parts.append(f"{m.model} not paired")
+                continue
+            d = m.replicates - prev.replicates
+            lo, hi = metrics.interval(d)
+            diff = m.scores[tr.main][0] - prev.scores[tr.main][0]
+            verdict = ("beats it" if (lo > 0 if s > 0 else hi < 0) else
+                       "is beaten" if (hi < 0 if s > 0 else lo > 0) else "ties")
+            parts.append(f"{m.model} {verdict} ({diff:+.3f} [{lo:+.3f}, {hi:+.3f}])")
+        out.append(f"* **new baselines on {tr.name}** against the best earlier model, {prev.model} "
+                   f"({_ci(*prev.scores[tr.main])}), paired {leaderboard.SCORES[tr.main][0]} difference: "
+                   + "; ".join(parts) + ".")
+    return out
+
+
 def findings_markdown(board, shifts) -> str:
     """Sentences generated from the intervals: the only claims of "A beats B" the README makes."""
     out = []
@@ -240,6 +273,7 @@ def findings_markdown(board, shifts) -> str:
         out.append(f"* **{kind} tasks, ranks over {len(r['tasks'])} tasks**: Friedman p = {r['pvalue']:.3g}; best mean "
                    f"rank {first} ({ranks[first]:.2f}); within the critical difference {r['cd']:.2f} of it: "
                    f"{', '.join(close) if close else 'none'}.")
+    out.extend(new_against_previous(board))
     if shifts:
         real = sorted(f"{m} on {t} ({v[2]:+.3f} [{v[3]:+.3f}, {v[4]:+.3f}])" for (m, t), v in shifts.items()
                       if v[3] > 0 or v[4] < 0)

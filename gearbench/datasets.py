@@ -1001,7 +1001,9 @@ def build(spec: DatasetSpec, root="cache/datasets", *, workers: int | None = Non
     against their own ``shard.json`` are kept, the others (re)built.  Nothing is simulated before
     the size estimate passes (:func:`check_size`).
 
-    workers : local processes (default: all cores; 1 runs in this process).
+    workers : local worker processes, one core each (default None or 1: this process, whose threaded kernel
+        uses every core — on 2 cores the faster path up to several thousand recordings, since each worker
+        process pays seconds of start-up: ``docs/dynamics/datasets_perf.txt``).
     scheduler : address of a Dask distributed scheduler (or pass ``client``).
     max_bytes : size limit of the dataset (default :func:`max_dataset_bytes`).
     """
@@ -1080,7 +1082,7 @@ def _run_builds(spec_json, folder, todo, n_total, workers, scheduler, client, pr
         if scheduler is not None or client is not None:
             _build_dask(spec_json, folder, todo, scheduler, client, bar)
         else:
-            n = workers if workers is not None else (os.cpu_count() or 1)
+            n = workers if workers is not None else 1
             if n <= 1 or len(todo) <= 1:
                 for i in todo:
                     _build_one(spec_json, str(folder), i, True)

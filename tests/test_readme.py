@@ -23,6 +23,19 @@ def test_readme_is_current(capsys):
     assert re.fullmatch(r"README up to date \(\d+ generated blocks\)\n", captured.out)
 
 
+def test_every_test_the_readme_cites_exists():
+    """Each ``tests/<file>.py`` (and ``::<test>``) the README names as evidence exists (issue 11, acceptance 2)."""
+    text = (ROOT / "README.md").read_text()
+    cited = re.findall(r"tests/(test_\w+)\.py(?:::(test_\w+))?", text)
+    assert len(cited) >= 10
+    missing = []
+    for module, name in cited:
+        path = ROOT / "tests" / f"{module}.py"
+        if not path.is_file() or (name and not re.search(rf"^def {name}\(", path.read_text(), re.M)):
+            missing.append(f"tests/{module}.py" + (f"::{name}" if name else ""))
+    assert not missing, f"the README cites tests that do not exist: {missing}"
+
+
 def test_readme_describes_the_quick_benchmark_it_runs():
     """The sentence about the first command states the facts of experiments/quick.toml."""
     cfg = tomllib.loads((ROOT / "experiments" / "quick.toml").read_text())

@@ -135,7 +135,8 @@ def register(sub) -> None:
     b.add_argument("spec", metavar="SPEC_OR_FOLDER",
                    help="dataset spec TOML file, or a dataset folder (its stored spec; its parent is the root)")
     b.add_argument("--root", default="cache/datasets", help="folder holding the datasets (for a spec file)")
-    b.add_argument("--workers", type=int, default=None, help="local processes; None: all cores")
+    b.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (None: this process, the kernel threaded over all cores)")
     b.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler")
     b.add_argument("--max-gb", type=float, default=None,
                    help="refuse a dataset estimated above this size (GB); None: $GEARBENCH_DATASET_MAX_GB, "
@@ -154,7 +155,7 @@ def register(sub) -> None:
                                    "leaderboard into the config's results folder.")
     r.add_argument("config", help="benchmark config (TOML), e.g. experiments/quick.toml")
     r.add_argument("--workers", type=int, default=None,
-                   help="local processes for building datasets (None: all cores)")
+                   help="local worker processes building datasets (None: this process, threaded over all cores)")
     r.add_argument("--jobs", type=int, default=1,
                    help="processes fitting models in parallel, one thread each (1: in this process)")
     r.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler for building datasets")

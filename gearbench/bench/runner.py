@@ -349,9 +349,10 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     clock and CPU (``*_cpu_s``: every thread of the process and its dataset workers, so other jobs on the
     machine barely change it), with how many records were ``computed`` and how many ``reused`` from earlier runs.
 
-    ``workers``: processes building datasets (None: all cores).  ``jobs``: processes fitting models, one
-    (task, model, seed) each at a time, every one limited to one BLAS/OpenMP/torch thread (1: in this
-    process, threads as the libraries choose).  Records do not depend on either: seeds are explicit.
+    ``workers``: worker processes building datasets (None: this process, its kernel threaded over all
+    cores).  ``jobs``: processes fitting models, one (task, model, seed) each at a time, every one limited
+    to one BLAS/OpenMP/torch thread (1: in this process, threads as the libraries choose).  Records do not
+    depend on either: seeds are explicit.
     """
     jobs_n = jobs
     from tqdm import tqdm

@@ -33,6 +33,11 @@ def test_every_test_the_readme_cites_exists():
         path = ROOT / "tests" / f"{module}.py"
         if not path.is_file() or (name and not re.search(rf"^def {name}\(", path.read_text(), re.M)):
             missing.append(f"tests/{module}.py" + (f"::{name}" if name else ""))
+    defined = set(re.findall(r"^def (test_\w+)\(", "\n".join(p.read_text() for p in (ROOT / "tests").glob("test_*.py")),
+                             re.M))
+    named = set(re.findall(r"`(test_\w+)`", text)) - {m for m, _ in cited}
+    assert len(named) >= 5
+    missing += sorted(named - defined)
     assert not missing, f"the README cites tests that do not exist: {missing}"
 
 

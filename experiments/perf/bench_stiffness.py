@@ -1,7 +1,8 @@
 """Speed of the mesh-stiffness kernel against the SciPy-quad oracle on the same work.
 
 Work: Km over one pinion revolution of set A at 100 points per mesh cycle with 20 width slices,
-for all 20 cases of a Paper II scenario (method 1).  The oracle (gearbench.testing: SciPy quad of
+for all 20 cases of a Paper II scenario (method 1, the parallel-flank root segment: the oracle has no
+trochoid fillet).  The oracle (gearbench.testing: SciPy quad of
 the x-form integrals per slice and load point) is timed on ``--oracle-cases`` cases and scaled
 linearly to 20 (the work per case is identical, nothing is shared between cases).
 
@@ -31,7 +32,9 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=5, help="repetitions of the kernel timing (best kept)")
     ap.add_argument("--out", default=None, help="also write the printed results to this file")
     args = ap.parse_args(argv)
-    system = gb.presets.get("A")
+    # the oracle integrates the involute with the parallel-flank root segment (it has no trochoid fillet):
+    # both sides run that root model, so they do the same work and must agree to rounding
+    system = gb.presets.get("A").with_(root_model="parallel")
     cases = C.paper2_cases(args.scenario)
     gb.mesh_stiffness(system, cases[:2])  # JIT warm-up (compiled kernels are cached on disk)
     times = []

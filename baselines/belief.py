@@ -95,7 +95,8 @@ class BeliefState(Policy):
     # ------------------------------------------------------------------ learning the likelihoods
     def fit(self, env) -> BeliefState:
         """Estimate the feature distributions (mean, covariance, cross-covariance of neighbouring grid
-        depths of one draw) per operating point and bank depth from ``env``'s feature bank."""
+        depths of one draw) per operating point and bank depth from ``env``'s feature bank.
+        """
         e = env.unwrapped
         if getattr(e, "bank", None) is None:
             raise ValueError("belief_state.fit needs an environment of the bank fidelity (its feature bank)")
@@ -286,7 +287,8 @@ class BeliefState(Policy):
     def failure_probability(self, op: int) -> float:
         """Posterior probability of a breakage within ``lookahead`` steps if the machine keeps running: at
         operating point ``op`` if it does not change in that time (probability (1 − op_change_prob)^lookahead),
-        otherwise averaged over the operating points (each at a constant point over the lookahead)."""
+        otherwise averaged over the operating points (each at a constant point over the lookahead).
+        """
         stay = (1.0 - self.env.op_change_prob) ** self.lookahead
         pf = np.array([float((self._P * fh).sum()) for fh in self._fail_h[self.lookahead]])
         return stay * pf[op] + (1.0 - stay) * pf.mean()

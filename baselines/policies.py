@@ -107,7 +107,8 @@ class FeatureThreshold(Policy):
 class FeatureInspection(FeatureThreshold):
     """Inspect when the EWMA of feature ratio ``feature`` exceeds ``threshold``; replace at the next step
     if the inspection finds a crack of depth ≥ ``depth_threshold`` (m), otherwise restart the average
-    (an alarm confirmed by inspection before the costly replacement)."""
+    (an alarm confirmed by inspection before the costly replacement).
+    """
 
     name = "feature_inspection"
 

@@ -65,7 +65,8 @@ def _int_field(meta: dict, key: str, lo: int, hi: int, where: str) -> int:
 def read_spec(path) -> dict:
     """The validated metadata of a model (``ValueError`` naming the file and field on anything unexpected):
     the format checks of :func:`gearbench.envs.model_files.read_metadata`, then every field this module
-    rebuilds a network from."""
+    rebuilds a network from.
+    """
     meta = model_files.read_metadata(path)
     w = str(model_files.paths(path)[1])
     if meta.get("algo") not in ALGOS:
@@ -114,7 +115,8 @@ def _build_policy(meta: dict):
 
 def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
     """Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``
-    (:func:`gearbench.envs.model_files.save`)."""
+    (:func:`gearbench.envs.model_files.save`).
+    """
     arrays = {k: t.detach().cpu().numpy() for k, t in policy.state_dict().items()}
     npz, js = model_files.save(path, arrays, meta)
     read_spec(js)  # what we write must be what we accept
@@ -123,7 +125,8 @@ def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
 
 def load_model(path):
     """(sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`; nothing in the
-    files is unpickled or executed (see the module doc)."""
+    files is unpickled or executed (see the module doc).
+    """
     meta = read_spec(path)
     arrays, _ = model_files.load(path)
     import torch
@@ -148,7 +151,8 @@ def load_model(path):
 # ---------------------------------------------------------------------------------------------- the policy
 class LearnedPolicy(Policy):
     """A trained model (:func:`load_model`) acting greedily (most probable action) on the
-    :class:`~gearbench.envs.wrappers.ObservationHistory` of its metadata."""
+    :class:`~gearbench.envs.wrappers.ObservationHistory` of its metadata.
+    """
 
     name = "learned"
 

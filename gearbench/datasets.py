@@ -153,7 +153,8 @@ class DatasetSpec(BaseModel):
     def _below_nyquist(self):
         """The highest frequency the standard features look at, the last sideband of the last mesh
         harmonic (n_harmonics·Z + n_sidebands)·f_shaft of :class:`gearbench.features.StandardFeatures`,
-        must lie below fs/2 at every speed (so must the mesh frequency itself)."""
+        must lie below fs/2 at every speed (so must the mesh frequency itself).
+        """
         import inspect
 
         from .features import StandardFeatures
@@ -188,7 +189,8 @@ class DatasetSpec(BaseModel):
     def simulation_settings(self) -> SimulationSettings:
         """Settings of the noise-free simulation of one shard: ``revolutions`` kept, one more for the random
         phase (when on) and one dropped transient revolution (the rest of the settings: the simulator's
-        defaults, e.g. the periodic steady state repeated once reached)."""
+        defaults, e.g. the periodic steady state repeated once reached).
+        """
         extra = 1 if self.variability.random_phase else 0
         return SimulationSettings(model=self.model, method=self.method, revolutions=self.revolutions + extra + 1,
                                   drop_revolutions=1, fs=self.fs, points_per_mesh=self.points_per_mesh,
@@ -196,7 +198,8 @@ class DatasetSpec(BaseModel):
 
     def content_hash(self) -> str:
         """SHA-256 of the canonical spec and the digest of its simulation settings (which holds
-        ``SIMULATOR_VERSION``)."""
+        ``SIMULATOR_VERSION``).
+        """
         h = hashlib.sha256()
         h.update(self.canonical_json().encode())
         h.update(self.simulation_settings().digest().encode())
@@ -294,7 +297,8 @@ def with_tooth_factors(ms, factors):
 
 def shard_cases(spec: DatasetSpec, shard: int):
     """(system, cracks, labels) of one shard: its unit's gear system at its speed and load, the crack
-    of every (scenario, progress) of the spec (None for progress 0) and the (scenario, progress_mm) labels."""
+    of every (scenario, progress) of the spec (None for progress 0) and the (scenario, progress_mm) labels.
+    """
     unit_index, speed, load = spec.shards()[shard]
     unit = make_unit(spec, unit_index)
     system = unit.system(spec, speed, load)
@@ -374,7 +378,8 @@ class DatasetIntegrityError(ValueError):
     """A dataset folder whose files are missing or do not match their digests.
 
     ``problems``: the :class:`Problem` of each bad shard or file; ``repair``: the command that
-    repairs the folder (``gearbench dataset build`` rebuilds exactly the bad shards)."""
+    repairs the folder (``gearbench dataset build`` rebuilds exactly the bad shards).
+    """
 
     def __init__(self, folder, problems, repair: str):
         self.folder, self.problems, self.repair = Path(folder), list(problems), repair
@@ -385,13 +390,15 @@ class DatasetIntegrityError(ValueError):
 
 class DatasetStorageError(OSError):
     """An operating-system error while writing a dataset (read-only folder, full disk), with the
-    path and what to do in its message."""
+    path and what to do in its message.
+    """
 
 
 @dataclass(frozen=True)
 class Problem:
     """One bad file or shard: ``where`` is ``"shard 00003"``, ``"manifest.json"``, ``"spec.json"`` or
-    ``"recordings.parquet"``."""
+    ``"recordings.parquet"``.
+    """
 
     where: str
     what: str
@@ -534,7 +541,8 @@ class _ShardCheck:
 def _verify_shard(folder: Path, spec_hash: str, shard: int, record: _Record, tally: _Tally,
                   expected_index_sha: str | None = None) -> _ShardCheck:
     """Check shard ``shard`` against its own ``shard.json`` (and that file against the manifest's
-    digest when given): every listed file present with its size and SHA-256, nothing else."""
+    digest when given): every listed file present with its size and SHA-256, nothing else.
+    """
     d = _shard_dir(folder, shard)
     chk = _ShardCheck(shard, [])
     if not d.is_dir():
@@ -655,7 +663,8 @@ class VerifyReport:
 
 def _spec_of(folder: Path, manifest: dict | None, problems: list) -> DatasetSpec | None:
     """The spec of a dataset folder: from the (verified) manifest, else from ``spec.json`` when its
-    content hash names the folder; None (with a problem) when neither is usable."""
+    content hash names the folder; None (with a problem) when neither is usable.
+    """
     from pydantic import ValidationError
 
     if manifest is not None:
@@ -751,7 +760,8 @@ def verify(folder, *, spec: DatasetSpec | None = None, full: bool = False) -> Ve
 
 def require_dataset_folder(folder) -> Path:
     """``folder`` as a Path if it looks like a dataset folder (holds spec.json or manifest.json), else a
-    ValueError saying what to give instead."""
+    ValueError saying what to give instead.
+    """
     folder = Path(folder)
     if not ((folder / "spec.json").exists() or (folder / "manifest.json").exists()):
         raise ValueError(f"{folder} is a folder but not a dataset folder (no spec.json or manifest.json): give a "
@@ -761,7 +771,8 @@ def require_dataset_folder(folder) -> Path:
 
 def spec_of_folder(folder) -> DatasetSpec:
     """The spec stored in a dataset folder (its verified manifest, or ``spec.json`` when its hash names
-    the folder): what ``gearbench dataset build FOLDER`` rebuilds."""
+    the folder): what ``gearbench dataset build FOLDER`` rebuilds.
+    """
     folder = require_dataset_folder(folder)
     problems = []
     manifest = None
@@ -782,7 +793,8 @@ def estimate_bytes(spec: DatasetSpec) -> int:
     """Upper estimate of a built dataset's disk usage (bytes): each shard's float32 samples rounded up
     to whole 4 KiB blocks (zstd saves about 15 % on noisy signals, not counted), 128 bytes of table
     rows per recording (shard table and ``recordings.parquet``), 32 KiB of tables, metadata and
-    folders per shard and 64 KiB for the dataset's own files."""
+    folders per shard and 64 KiB for the dataset's own files.
+    """
     block = 4096
     total = 0
     for speed in spec.speeds_rpm:
@@ -803,7 +815,8 @@ def _size(n: float) -> str:
 def max_dataset_bytes(root) -> tuple[int, str]:
     """The size limit of a new dataset under ``root`` (bytes) and where it comes from: the
     ``GEARBENCH_DATASET_MAX_GB`` environment variable, else a quarter of the free disk at ``root``
-    or of the physical memory, the smaller."""
+    or of the physical memory, the smaller.
+    """
     env = os.environ.get(MAX_GB_ENV)
     if env is not None:
         try:
@@ -820,7 +833,8 @@ def max_dataset_bytes(root) -> tuple[int, str]:
 
 def check_size(spec: DatasetSpec, root, max_bytes: float | None = None) -> int:
     """Refuse (ValueError with the estimate) a dataset whose :func:`estimate_bytes` exceeds the limit:
-    ``max_bytes``, else :func:`max_dataset_bytes`.  Returns the estimate."""
+    ``max_bytes``, else :func:`max_dataset_bytes`.  Returns the estimate.
+    """
     est = estimate_bytes(spec)
     if max_bytes is not None:
         if not (math.isfinite(max_bytes) and max_bytes > 0):
@@ -840,7 +854,8 @@ def check_size(spec: DatasetSpec, root, max_bytes: float | None = None) -> int:
 # -- writing ------------------------------------------------------------------------------------
 def _write_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec_hash: str) -> str:
     """Write one shard atomically (:func:`_stage_shard`, then :func:`_install_shard`); returns the
-    SHA-256 of the decoded signals."""
+    SHA-256 of the decoded signals.
+    """
     tmp, index_bytes = _stage_shard(folder, shard, signals, rows, spec_hash)
     try:
         _install_shard(tmp, _shard_dir(folder, shard), index_bytes, spec_hash)
@@ -853,7 +868,8 @@ def _write_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec
 def _stage_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec_hash: str) -> tuple[Path, bytes]:
     """Write a complete shard into a temporary folder of this process: Zarr signals (read back and
     checked), the rows table and ``shard.json`` (size and SHA-256 of every file).  Returns the
-    temporary folder and the bytes of its ``shard.json``."""
+    temporary folder and the bytes of its ``shard.json``.
+    """
     import pandas as pd
     import zarr
     from zarr.codecs import ZstdCodec
@@ -887,7 +903,8 @@ def _install_shard(tmp: Path, final: Path, index_bytes: bytes, spec_hash: str) -
     """Rename the finished shard ``tmp`` onto ``final``.  When another writer got there first (the
     rename fails on a non-empty folder), its shard is kept if it is identical to ours and verifies
     (shards are pure functions of the spec, so it should be); a damaged one is moved aside and
-    replaced."""
+    replaced.
+    """
     shard = int(final.name)
     for _attempt in range(10):
         try:
@@ -915,7 +932,8 @@ def _same_shard(final: Path, shard: int, index_bytes: bytes, spec_hash: str) -> 
 
 def _discard(path: Path) -> None:
     """Remove a file or folder so that its name is free at once: a folder is first renamed to a
-    temporary of this process (deleted next), so no reader sees it half-deleted."""
+    temporary of this process (deleted next), so no reader sees it half-deleted.
+    """
     try:
         if path.is_dir() and not path.is_symlink():
             trash = temporary_dir(path.parent, path.name)
@@ -933,7 +951,8 @@ def _die_with_parent(parent_pid: int) -> None:
     On Linux the kernel sends SIGKILL at the parent's death (``prctl(PR_SET_PDEATHSIG)``), even in
     the middle of a numba kernel; elsewhere (and as a fallback) a daemon thread polls the parent pid
     every half second.  A worker whose parent is already gone exits at once.  Ctrl-C is left to
-    the parent, which stops the workers itself."""
+    the parent, which stops the workers itself.
+    """
     import signal
     import sys
     import threading
@@ -1100,7 +1119,8 @@ def _run_builds(spec_json, folder, todo, n_total, workers, scheduler, client, pr
 
 class _WorkersDidNotStart(RuntimeError):
     """The spawned worker processes died before finishing any shard (typically: the calling script is re-run
-    by every spawned worker because it has no ``if __name__ == "__main__":`` guard, or it is read from stdin)."""
+    by every spawned worker because it has no ``if __name__ == "__main__":`` guard, or it is read from stdin).
+    """
 
 
 def _build_processes(spec_json, folder, todo, n, bar):
@@ -1164,7 +1184,8 @@ def _read_verified(path: Path, size: int, sha: str) -> bytes:
 
 def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
     """Write ``recordings.parquet`` and ``manifest.json`` from shards that verify (each rows table
-    read, checked against its digest and parsed from the same bytes)."""
+    read, checked against its digest and parsed from the same bytes).
+    """
     import pandas as pd
 
     spec_hash = spec.content_hash()
@@ -1201,7 +1222,7 @@ def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
         write_bytes(folder / "spec.json", spec_bytes)
     write_bytes(folder / "recordings.parquet", recordings)
     manifest = {"format": STORAGE_FORMAT, "name": spec.name, "spec_hash": spec_hash,
-                "simulator_version": SIMULATOR_VERSION, "n_records": int(len(meta)), "n_shards": len(index_sha),
+                "simulator_version": SIMULATOR_VERSION, "n_records": len(meta), "n_shards": len(index_sha),
                 "spec": spec.model_dump(mode="json"),
                 "files": {"spec.json": [len(spec_bytes), sha256_bytes(spec_bytes)],
                           "recordings.parquet": [len(recordings), sha256_bytes(recordings)]},
@@ -1215,7 +1236,8 @@ def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
 @dataclass
 class Dataset:
     """A built, verified dataset: metadata table and signals loaded on demand (checked against their
-    digests as they are read)."""
+    digests as they are read).
+    """
 
     spec: DatasetSpec
     folder: Path
@@ -1227,7 +1249,8 @@ class Dataset:
     def open(cls, folder, *, full: bool = False) -> Dataset:
         """Open a finished dataset after :func:`verify` (``full``: hash every file, ignoring the
         verification record); a damaged one raises :class:`DatasetIntegrityError` naming each bad
-        shard or file and the repair command."""
+        shard or file and the repair command.
+        """
         import pandas as pd
 
         folder = Path(folder)
@@ -1250,7 +1273,8 @@ class Dataset:
     @property
     def digest(self) -> str:
         """Content digest of the finished dataset: SHA-256 of its manifest (which names the spec hash and
-        the SHA-256 of every file).  Derived caches (feature tables, residual caches) are keyed by it."""
+        the SHA-256 of every file).  Derived caches (feature tables, residual caches) are keyed by it.
+        """
         return self._digest
 
     def _damaged(self, shard: int, what: str) -> DatasetIntegrityError:
@@ -1260,7 +1284,8 @@ class Dataset:
     def shard_signals(self, shard: int) -> np.ndarray:
         """float32 signals (records × samples) of one shard, decoded and checked against the
         manifest's digest; the Zarr metadata is checked (float32, codecs bytes + zstd only) before
-        anything is decoded."""
+        anything is decoded.
+        """
         import zarr
 
         d = _shard_dir(self.folder, shard)

@@ -163,7 +163,8 @@ class Gear:
     @property
     def root_half_angle(self) -> float:
         """θ_root = x_c/r: half the angle the tooth spans on the root circle, where its fillets meet the
-        root circle (rad)."""
+        root circle (rad).
+        """
         return self._cutter_round()[0] / self.pitch_radius
 
     def fillet_points(self, n: int = 801):

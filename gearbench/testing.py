@@ -22,7 +22,8 @@ from scipy.optimize import brentq
 
 def angle_form_healthy(gear, alpha1, E, nu):
     """Bending, shear, axial compliances (m/N, whole width) of a healthy tooth fixed at the base
-    circle: the angle form of Yang & Lin / Tian (seed-facts section 3)."""
+    circle: the angle form of Yang & Lin / Tian (seed-facts section 3).
+    """
     a2 = gear.base_half_angle
     W = gear.face_width
     c1, s1 = math.cos(alpha1), math.sin(alpha1)
@@ -111,7 +112,8 @@ def dop853_reference(prob, case=0, rtol=1e-10):
     of the friction weights falls inside a step); all states at the kept output samples.
 
     With ``prob.angle_feedback`` the events move with θp: the pieces are then the nominal ones and
-    the segment follows the lookup angle, so DOP853's step control resolves the jumps itself."""
+    the segment follows the lookup angle, so DOP853's step control resolves the jumps itself.
+    """
     t_end = (prob.n_total - 1) * prob.dt
     times, segs = prob.event_times(t_end)
     nodes = np.concatenate([[0.0], times, [t_end]])

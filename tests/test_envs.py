@@ -15,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 from scipy.integrate import quad, solve_ivp
 
 import gearbench
-import gearbench.envs  # noqa: F401  (registers the environment)
+import gearbench.envs  # registers the environment
 from gearbench.envs import measurement
 from gearbench.envs.degradation import CrackGrowth, CrackState, EpisodeMaterial, geometry_factor, root_stress
 from gearbench.envs.gear_inspection import GearInspectionEnv

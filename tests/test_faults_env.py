@@ -53,7 +53,7 @@ def cache(tmp_path_factory):
     return str(tmp_path_factory.mktemp("bank"))
 
 
-@pytest.fixture()
+@pytest.fixture
 def env_config(tmp_path, cache):
     cfg = tmp_path / "env.json"
     cfg.write_text(json.dumps({**TINY, "cache_dir": cache}))

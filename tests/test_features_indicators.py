@@ -359,6 +359,5 @@ def test_bad_records_give_flagged_nan_rows_and_no_division_warning():
         if name in ("standard", "diagnostic"):
             assert "record 5: " in text and "not finite" in text and np.isnan(out[5]).any()
     assert F.check_records(X[:1]) == {}
-    with pytest.raises(ValueError, match="no usable record"):
-        with pytest.warns(F.FeatureWarning):
-            F.get("na4", **SYNC).fit(X[1:3])
+    with pytest.raises(ValueError, match="no usable record"), pytest.warns(F.FeatureWarning):
+        F.get("na4", **SYNC).fit(X[1:3])

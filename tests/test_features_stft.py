@@ -58,7 +58,7 @@ def _one_block(y, method, band=(5000, 20000), rank=1, **kw):
 def test_resolution_fft_grid_hides_small_shifts():
     """Finding: a 74-sample block FFT has a 2703 Hz grid; 8000, 8002 and 8050 Hz all read 8108 Hz."""
     got = {f0: _one_block(tone(f0), "fft") for f0 in (8000.0, 8002.0, 8050.0)}
-    assert FS / 74 == pytest.approx(2702.7, abs=0.1)
+    assert FS / 74 == pytest.approx(2702.7, abs=0.1)  # noqa: SIM300 — FS is a constant, not a literal; approx goes on the right
     assert np.allclose(list(got.values()), 3 * FS / 74, rtol=1e-12)
 
 

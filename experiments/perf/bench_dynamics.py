@@ -181,7 +181,7 @@ def main(argv=None) -> int:
     trees = {"ours": ours_path}
     if args.reference:
         trees["reference"] = os.path.abspath(args.reference)
-    res = {k: None for k in trees}
+    res = dict.fromkeys(trees)
     fr = {k: float("inf") for k in trees}
     numba_only = float("inf")
     for _round in range(2):                 # alternate the trees, keep the best of each

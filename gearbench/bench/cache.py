@@ -75,7 +75,7 @@ def read_table(path, key: dict):
         table = pq.read_table(path, page_checksum_verification=True)
         meta = json.loads((table.schema.metadata or {})[_META])
         df = table.to_pandas()
-    except Exception as exc:  # noqa: BLE001 - any failure to read means: rebuild
+    except Exception as exc:  # any failure to read means: rebuild
         _reject(path, f"cannot be read ({type(exc).__name__}: {exc})")
         return None
     if meta.get("key") != key:
@@ -109,7 +109,7 @@ def read_array(path, key: dict):
         with np.load(path, allow_pickle=False) as f:
             meta = json.loads(str(f["meta"][()]))
             a = f["values"]
-    except Exception as exc:  # noqa: BLE001 - any failure to read means: rebuild
+    except Exception as exc:  # any failure to read means: rebuild
         _reject(path, f"cannot be read ({type(exc).__name__}: {exc})")
         return None
     if meta.get("key") != key:

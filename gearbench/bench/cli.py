@@ -11,7 +11,8 @@ from pathlib import Path
 
 def _dataset_errors(func):
     """Operating-system errors of a dataset command (read-only folder, full disk, a file where a folder
-    must be) become one line naming the path, exit status 2."""
+    must be) become one line naming the path, exit status 2.
+    """
 
     @functools.wraps(func)
     def wrapper(args):
@@ -26,7 +27,8 @@ def _dataset_errors(func):
 
 def _dataset_target(args):
     """(spec, dataset folder) of the SPEC_OR_FOLDER argument: a spec TOML file (the folder is named by
-    its hash under --root) or a dataset folder (its stored spec; its parent is the root)."""
+    its hash under --root) or a dataset folder (its stored spec; its parent is the root).
+    """
     from ..datasets import load_spec, spec_of_folder
 
     p = Path(args.spec)

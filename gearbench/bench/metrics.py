@@ -183,7 +183,8 @@ class UnitBootstrap:
 
     def replicates(self, statistic):
         """``(point value, value of every resample)`` of ``statistic`` (the point value at unit weights);
-        a dict of statistics gives a dict of such pairs."""
+        a dict of statistics gives a dict of such pairs.
+        """
         many = isinstance(statistic, dict)
         stats = statistic if many else {None: statistic}
         ones = np.ones((1, self.units.size))
@@ -194,7 +195,8 @@ class UnitBootstrap:
 def interval(values, alpha: float = 0.05, method: str = "linear") -> tuple[float, float]:
     """Percentile interval of bootstrap replicates (NaN replicates dropped; ``inf`` — "never" — kept at its
     place in the order: ``method`` is a :func:`numpy.quantile` method, ``"inverted_cdf"`` for discrete
-    values)."""
+    values).
+    """
     v = np.asarray(values, dtype=float)
     v = v[~np.isnan(v)]
     if v.size == 0:

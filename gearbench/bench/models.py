@@ -139,7 +139,8 @@ def param_grid(name: str) -> dict:
 
 def lazy(module: str, cls: str, seed_param: str | None = None, **fixed):
     """A factory that imports ``module`` only when a model is built and calls ``cls(**fixed, **params)``
-    (with ``seed_param`` set to the benchmark seed unless given)."""
+    (with ``seed_param`` set to the benchmark seed unless given).
+    """
     def factory(params, seed):
         mod = importlib.import_module(module)
         kw = dict(fixed)
@@ -160,7 +161,8 @@ def discover() -> list[str]:
     """Import every plug-in module of the entry-point group ``gearbench.models`` (once); their names.
 
     A plug-in that fails to import is logged and skipped (its models are then unknown, and a config
-    naming one says so)."""
+    naming one says so).
+    """
     global _DISCOVERED
     if _DISCOVERED:
         return []

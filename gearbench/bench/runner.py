@@ -65,7 +65,8 @@ TSA_POINTS = 512
 
 def cpu_seconds() -> float:
     """CPU time of this process, every thread, plus that of its finished child processes (dataset
-    workers): user + system, s."""
+    workers): user + system, s.
+    """
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system
 
@@ -228,7 +229,8 @@ def _better(task, new: float, old: float) -> bool:
 
 def run_one(task, ds: Dataset, inputs, entry, seed: int, out: Path, benchmark: str = "") -> dict | None:
     """Fit and score one model on every fold of repetition ``seed`` of one task; write and return the
-    record (``None`` when the model does not serve the task's kind)."""
+    record (``None`` when the model does not serve the task's kind).
+    """
     if not isinstance(inputs, Inputs):
         inputs = Inputs(ds, inputs)
     resolved = model_registry.resolve(entry.name, entry.params, entry.import_)
@@ -399,7 +401,8 @@ _WORKER_INPUTS: dict = {}
 
 def _worker_init(folders: dict) -> None:
     """Job process: one thread per numerical library (two cores, two jobs: no oversubscription), then
-    open every dataset and its (cached) feature table."""
+    open every dataset and its (cached) feature table.
+    """
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"  # read by torch and by libraries not yet loaded
     from threadpoolctl import threadpool_limits
@@ -419,7 +422,8 @@ def _worker_job(task_name: str, dataset: str, entry, seed: int, out: Path, bench
 
 def _run_parallel(jobs, opened, out, benchmark, n, progress):
     """``run_one`` of every job in ``n`` spawned processes; results in job order.  Synchronous residuals
-    (shared by several models) are cached by this process first, so the jobs only read them."""
+    (shared by several models) are cached by this process first, so the jobs only read them.
+    """
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 

@@ -51,7 +51,8 @@ def tsa_matrix(ds: Dataset, points_per_rev: int = 512) -> np.ndarray:
     """Synchronous residuals of every recording (rows in ``ds.meta`` order), cached on disk
     (:mod:`gearbench.bench.cache`: keyed by the dataset digest, the versions and ``points_per_rev``;
     checked on read, rebuilt when stale or corrupt).  Refuses (``ValueError`` naming them) when
-    recordings hold non-finite samples or are constant."""
+    recordings hold non-finite samples or are constant.
+    """
     from .featurize import FEATURES_VERSION
 
     points_per_rev = v.integer("points_per_rev", points_per_rev, lo=8)

@@ -13,5 +13,5 @@ from .settings import SIMULATOR_VERSION, SimulationSettings
 from .simulate import DivergenceError, prepare, simulate, static_state
 
 __all__ = ["MODELS", "SIMULATOR_VERSION", "Campbell", "DivergenceError", "Model", "Modes", "Record",
-           "assemble", "campbell", "frf", "highest_frequency", "modes", "peak_frequencies", "prepare",
-           "SimulationSettings", "simulate", "static_state"]
+           "SimulationSettings", "assemble", "campbell", "frf", "highest_frequency", "modes", "peak_frequencies",
+           "prepare", "simulate", "static_state"]

@@ -47,7 +47,8 @@ def _nonzero(a: np.ndarray) -> np.ndarray:
 @cache
 def layout(model: str) -> tuple:
     """Packing order of ``p``: (name, index) for vectors, (name, (i, j)) for matrices, after the
-    three scalars μ, cm_const, cm_sqrt (p[0], p[1], p[2])."""
+    three scalars μ, cm_const, cm_sqrt (p[0], p[1], p[2]).
+    """
     from .. import presets
 
     masks: dict = {}
@@ -71,7 +72,8 @@ def layout(model: str) -> tuple:
 
 def pack(mdl: Model) -> np.ndarray:
     """The coefficient vector ``p`` of the generated right-hand side of ``mdl``; raises if ``mdl``
-    has a structural non-zero outside the generated pattern."""
+    has a structural non-zero outside the generated pattern.
+    """
     arr = _arrays(mdl)
     lay = layout(mdl.name)
     p = [mdl.friction_coef, mdl.cm_const, mdl.cm_sqrt]

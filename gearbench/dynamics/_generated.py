@@ -256,7 +256,8 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
 def integrate_batch_m6dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 6dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
+    """
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m6dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
@@ -477,7 +478,8 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
 def integrate_batch_m8dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 8dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
+    """
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m8dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
@@ -693,7 +695,8 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
 def integrate_batch_m8_to_6dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 8to6dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
+    """
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m8_to_6dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
@@ -922,7 +925,8 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
 def integrate_batch_m12dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 12dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
+    """
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m12dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,

@@ -62,7 +62,8 @@ def mean_km(system: GearSystem, points_per_mesh: int = 50) -> float:
 def modes(system: GearSystem, model="6dof", km: float | None = None, *, damped: bool = True,
           gyroscopic: bool = True, speed_p: float | None = None, friction=(0.0, 0.0, 0.0)) -> Modes:
     """Eigenfrequencies and mode shapes of ``model`` at mesh stiffness ``km`` (N/m; default the
-    mean healthy Km).  ``numpy.linalg.eig`` of the first-order state matrix."""
+    mean healthy Km).  ``numpy.linalg.eig`` of the first-order state matrix.
+    """
     mdl = _model(system, model, gyroscopic, speed_p)
     km = mean_km(system) if km is None else v.positive("km", km)
     n = mdl.n
@@ -120,7 +121,8 @@ def frf(system: GearSystem, model="6dof", km: float | None = None, freqs=None, *
 
 def peak_frequencies(freqs, h, prominence: float = 0.05) -> np.ndarray:
     """Frequencies of the local maxima of |h| (those above ``prominence``·max|h| of a neighbour
-    minimum ratio), refined by a parabola through the three points around each maximum (Hz)."""
+    minimum ratio), refined by a parabola through the three points around each maximum (Hz).
+    """
     a = np.abs(np.asarray(h))
     f = np.asarray(freqs, dtype=float)
     idx = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1
@@ -140,7 +142,8 @@ def peak_frequencies(freqs, h, prominence: float = 0.05) -> np.ndarray:
 @dataclass(frozen=True)
 class Campbell:
     """Eigenfrequencies (Hz) against pinion speed: ``frequencies[i, j]`` mode j at ``speeds[i]``
-    (rad/s), modes sorted by frequency at each speed."""
+    (rad/s), modes sorted by frequency at each speed.
+    """
 
     speeds: np.ndarray
     frequencies: np.ndarray

@@ -117,7 +117,8 @@ class Problem:
 
     def event_times(self, t_end: float):
         """Times (s) in (0, t_end) at which the nominal angle ωp·t crosses a breakpoint, and the
-        segment that starts at each."""
+        segment that starts at each.
+        """
         g = self.grid
         n_rev = int(math.ceil(self.omega * t_end / (2 * math.pi))) + 1
         starts = g.breakpoints[:-1]
@@ -130,7 +131,8 @@ class Problem:
     def rhs(self, case: int = 0, segment: int | None = None):
         """A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for
         oracles); ``segment`` fixes the stiffness segment (one-sided values at its ends), else it is
-        found from the lookup angle."""
+        found from the lookup angle.
+        """
         import bisect
 
         ak, ac, b, am, ax, ap, ag = self.mats
@@ -193,7 +195,8 @@ def static_state(model: Model, km: float, f=(0.0, 0.0, 0.0)) -> np.ndarray:
 
     Solves P·M⁻¹(K_s·q − F0) = 0 with uᵀM·q = 0 fixing the rigid-body rotation (P the projection of
     :meth:`Model.acceleration_form`: with friction the torques do not balance on the rigid mode,
-    which the speed control takes up)."""
+    which the speed control takes up).
+    """
     ak, _ac, b, am, ax, ap, ag = model.acceleration_form()
     fr = model.friction_coef * (f[0] * ax + f[1] * ap + f[2] * ag)
     ks = ak + km * np.outer(am - fr, model.g)
@@ -283,7 +286,8 @@ def auto_substeps(prob: Problem, integrator: str = "dp5") -> int:
 def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
               integrator: str = "dp5", *, stride: int = 1, steady_state_tol: float | None = None) -> np.ndarray:
     """Run the kernel: returns (n_cases, n_keep, n_store) of the stored DOFs at the output samples
-    k·stride (k·stride ≥ n_skip).  Raises :class:`DivergenceError` when a case diverges."""
+    k·stride (k·stride ≥ n_skip).  Raises :class:`DivergenceError` when a case diverges.
+    """
     mdl = prob.model
     names = [store] if isinstance(store, str) else list(store)
     idx = np.array([mdl.index(d) for d in names], dtype=np.int64)
@@ -323,7 +327,8 @@ def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None
 
 def richardson_error(y_h: np.ndarray, y_ref: np.ndarray, order: int, ratio: float) -> float:
     """Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples
-    (2: twice as coarse, 0.5: twice as fine): e_h ≈ ||y_h − y_ref|| / |ratio^p − 1| (see module doc)."""
+    (2: twice as coarse, 0.5: twice as fine): e_h ≈ ||y_h − y_ref|| / |ratio^p − 1| (see module doc).
+    """
     y_h = np.asarray(y_h, dtype=float)
     d = math.sqrt(float(np.sum((y_h - y_ref) ** 2)))
     ac = math.sqrt(float(np.sum((y_h - y_h.mean()) ** 2)))
@@ -336,7 +341,8 @@ def _checked_run(prob: Problem, st: SimulationSettings, store, n_sub: int, auto:
     """Integrate the cases of ``check`` with the accuracy control; returns (out, n_sub, errors).
 
     When the estimate exceeds rtol (automatic substeps) the next step is predicted from it,
-    n ← max(n + 1, ⌈n·(err / (SAFETY·rtol))^(1/p)⌉), and checked against the previous run."""
+    n ← max(n + 1, ⌈n·(err / (SAFETY·rtol))^(1/p)⌉), and checked against the previous run.
+    """
     integ = st.integrator
     order = _kernels.INTEGRATORS[integ][1]
     iy = list(store).index("yp")

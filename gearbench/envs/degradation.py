@@ -110,7 +110,8 @@ _ARREST_OFFSET = 1e-7
 
 def lewis_form_factor(n_teeth: int) -> float:
     """Lewis form factor Y_L of a 20° full-depth tooth (−), linear in the tooth number between
-    the entries of Shigley Table 14-2 (12 ≤ n_teeth ≤ 400)."""
+    the entries of Shigley Table 14-2 (12 ≤ n_teeth ≤ 400).
+    """
     n = v.integer("n_teeth", n_teeth, lo=LEWIS_TEETH[0], hi=LEWIS_TEETH[-1])
     return float(np.interp(n, LEWIS_TEETH, LEWIS_Y))
 
@@ -144,7 +145,8 @@ def root_stress(system, load_torque: float | None = None, stress_concentration: 
 
 def crack_model_limit(system, angle: float = DEFAULT_ANGLE) -> tuple[float, float]:
     """(hc, hc/sin αc) in m: the crack-initiation half thickness of the pinion and the largest depth
-    the mesh-stiffness model allows (the crack tip may not cross the tooth centre line)."""
+    the mesh-stiffness model allows (the crack tip may not cross the tooth centre line).
+    """
     from ..stiffness.tooth import ToothBeam
 
     hc = ToothBeam.of(system.pinion, system.root_model).h_fix
@@ -179,7 +181,8 @@ class GrowthTable:
     def advance(self, depth: float, c_cycles: float) -> tuple[float, float]:
         """New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure
         (1.0 when the crack survives the step; < 1 when it breaks: the new depth is then the failure
-        depth)."""
+        depth).
+        """
         if depth >= self.failure_depth:
             return self.failure_depth, 0.0
         if not self.grows or depth <= self.arrest_depth:
@@ -324,7 +327,8 @@ class CrackGrowth:
 
     def arrest_depth(self, stress: float) -> float:
         """Depth a_th (m) below which a crack does not grow at root stress ``stress`` (MPa): ΔK_eff = ΔK_th
-        (0 when every depth grows, ``inf`` when none below the model's limit does)."""
+        (0 when every depth grows, ``inf`` when none below the model's limit does).
+        """
         if self.threshold_sif_range == 0.0:
             return 0.0
         if stress <= 0.0:
@@ -348,7 +352,8 @@ class CrackGrowth:
 
     def failure_depth(self, stress: float) -> float:
         """Depth (m) at which the tooth breaks at root stress ``stress`` (MPa): the smaller of the
-        critical depth and the depth where K_max = K_IC."""
+        critical depth and the depth where K_max = K_IC.
+        """
         if stress <= 0:
             return self.critical_depth
         a = np.geomspace(self.a_min, self.critical_depth, self.n_grid)
@@ -410,7 +415,7 @@ class CrackState:
     between the pinions of one environment).
     """
 
-    __slots__ = ("model", "material", "depth", "age_hours", "tables")
+    __slots__ = ("age_hours", "depth", "material", "model", "tables")
 
     def __init__(self, model: CrackGrowth, material: EpisodeMaterial, tables: dict | None = None):
         self.model = model

@@ -56,7 +56,8 @@ _check_declarations()
 
 def check_seed_ranges(n_tune: int = 0, n_eval: int = 0, n_train_envs: int = 0) -> None:
     """``ValueError`` when more tuning episodes or training environments are asked for than their declared
-    ranges hold (the seeds would reach the next range)."""
+    ranges hold (the seeds would reach the next range).
+    """
     v.integer("n_tune", n_tune, lo=0, hi=MAX_TUNE_EPISODES)
     v.integer("n_train_envs", n_train_envs, lo=0, hi=MAX_TRAIN_ENVS)
     v.integer("n_eval", n_eval, lo=0)
@@ -169,7 +170,8 @@ def paired_difference(a, b) -> dict:
 def tune(entry, env, seeds, progress: bool = False, fit_env=None) -> tuple[dict, list[dict], float]:
     """Grid search of policy ``entry`` (a :class:`~gearbench.envs.policies.PolicyEntry`) on ``env`` over
     ``seeds``: every point of ``entry.param_grid`` is fitted on ``fit_env`` (default ``env``) and run;
-    the lowest mean cost per hour wins.  Returns (best params, table of every point, wall time in s)."""
+    the lowest mean cost per hour wins.  Returns (best params, table of every point, wall time in s).
+    """
     from .policies import build
 
     if not entry.param_grid:

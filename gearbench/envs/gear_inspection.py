@@ -311,7 +311,8 @@ class GearInspectionEnv(gym.Env):
 
     def _run(self, op: int, hours: float) -> tuple[bool, float]:
         """Operate ``hours`` at operating point ``op``: first the peak share of the cycles at the peak
-        stress, then the rest at the nominal stress.  Returns (failed, hours run)."""
+        stress, then the rest at the nominal stress.  Returns (failed, hours run).
+        """
         cph = self._cph[op]
         hp = hours * self.peak_fraction
         failed, run = False, 0.0

@@ -91,7 +91,8 @@ class MeasurementSettings:
 
     def simulation(self):
         """The :class:`gearbench.dynamics.SimulationSettings` of one measurement (noise-free; no accuracy
-        check: the automatic step is used as validated for these grids)."""
+        check: the automatic step is used as validated for these grids).
+        """
         from ..dynamics import SimulationSettings
 
         return SimulationSettings(model=self.model, revolutions=self.revolutions, fs=self.fs,
@@ -127,7 +128,8 @@ def clean_signals(system, cracks, settings: MeasurementSettings) -> np.ndarray:
 
 def noisy(x: np.ndarray, snr_db: float, z: np.ndarray) -> np.ndarray:
     """x + σ·z with σ the noise level of ``snr_db`` per record (:func:`gearbench.signals.noise_std`)
-    and z standard-normal samples (n_samples,) or (n_records, n_samples)."""
+    and z standard-normal samples (n_samples,) or (n_records, n_samples).
+    """
     from ..signals import noise_std
 
     s = np.atleast_1d(noise_std(x, snr_db))
@@ -219,7 +221,8 @@ class FeatureBank:
             n_draws: int = 128, feature_names=DEFAULT_FEATURES, seed: int = 0,
             cache_dir: str | os.PathLike | None = "cache/envs", progress: bool = True) -> FeatureBank:
         """The bank for these parameters: from memory, from ``cache_dir`` (metadata and content digest
-        checked; a stale, damaged or foreign file is rebuilt), or built (and cached atomically)."""
+        checked; a stale, damaged or foreign file is rebuilt), or built (and cached atomically).
+        """
         spec = cls.spec(system, growth, settings, speeds_rpm, loads, n_depths, n_draws, feature_names, seed)
         key = cls.key_of(spec)
         if key in _BANKS:
@@ -229,7 +232,7 @@ class FeatureBank:
         if path is not None and path.exists():
             try:
                 bank = cls.load(path, spec)
-            except Exception as exc:  # noqa: BLE001  (any unreadable or stale file is rebuilt, never used)
+            except Exception as exc:  # any unreadable or stale file is rebuilt, never used
                 log.warning("feature bank %s not used (%s): rebuilding", path, exc)
         if bank is None:
             bank = cls.build(system, growth, settings, speeds_rpm, loads, n_depths=n_depths, n_draws=n_draws,

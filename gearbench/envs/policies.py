@@ -93,7 +93,8 @@ def register(name: str, factory: Callable[..., Policy], *, param_grid: Sequence[
              extra: str | None = None, description: str = "", defaults: dict | None = None,
              kind: str | None = None) -> PolicyEntry:
     """Register policy ``name`` (a plain name: letters, digits, ``_``).  Registering a name again replaces
-    the entry (a plug-in reloaded); see the module doc for the arguments."""
+    the entry (a plug-in reloaded); see the module doc for the arguments.
+    """
     if not isinstance(name, str) or not name.replace("_", "").isalnum() or not name.isascii():
         raise ValueError(f"name = {name!r} is not a plain policy name (letters, digits and _)")
     if not callable(factory):
@@ -143,7 +144,8 @@ def get(name: str) -> PolicyEntry:
 
 def build(name: str, params: dict | None = None, *, model=None) -> Policy:
     """A new policy ``name`` with keyword ``params`` (its defaults otherwise); ``model``: the model file of
-    a learned policy."""
+    a learned policy.
+    """
     entry = get(name)
     kw = {**entry.defaults, **(params or {})}
     if entry.model:
@@ -173,7 +175,8 @@ def missing_requirements(name: str) -> list[str]:
 
 def check_requirements(policy_names: Sequence[str]) -> None:
     """Raise ``ModuleNotFoundError`` naming the missing modules and the extra to install when one of
-    ``policy_names`` needs an optional module that is not installed (call it before any long work)."""
+    ``policy_names`` needs an optional module that is not installed (call it before any long work).
+    """
     problems = []
     for name in policy_names:
         missing = missing_requirements(name)

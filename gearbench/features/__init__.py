@@ -51,10 +51,10 @@ _LAZY = {
     "EnvelopeSpectrum": ".envelope", "KurtogramFeatures": ".envelope",
     "SidebandFeatures": ".sidebands", "SidebandIndex": ".sidebands", "SidebandLevelFactor": ".sidebands",
     "StandardFeatures": ".standard",
-    **{n: ".statistical" for n in ("FM0", "FM4", "M6A", "M8A", "NA4", "RMS", "CrestFactor", "EnergyOperator",
-                                   "EnergyRatio", "Kurtosis", "NA4Star", "Peak", "PeakToPeak", "Skewness")},
-    **{n: ".stft" for n in ("ContactSegments", "SegmentSTFTShift", "block_peak_frequencies", "contact_segments",
-                            "matrix_pencil", "peak_frequency", "segments_from_edges")},
+    **dict.fromkeys(("FM0", "FM4", "M6A", "M8A", "NA4", "RMS", "CrestFactor", "EnergyOperator", "EnergyRatio",
+                     "Kurtosis", "NA4Star", "Peak", "PeakToPeak", "Skewness"), ".statistical"),
+    **dict.fromkeys(("ContactSegments", "SegmentSTFTShift", "block_peak_frequencies", "contact_segments",
+                     "matrix_pencil", "peak_frequency", "segments_from_edges"), ".stft"),
     "WaveletPacketEnergy": ".wavelet",
 }
 

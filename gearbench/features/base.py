@@ -29,7 +29,8 @@ class FeatureWarning(UserWarning):
 
 def check_records(X) -> dict[int, str]:
     """{record index: reason} for the rows of X (n_records, n_samples) that cannot give features:
-    non-finite samples, or a constant record."""
+    non-finite samples, or a constant record.
+    """
     X = np.asarray(X, dtype=np.float64)
     out = {}
     with np.errstate(all="ignore"):

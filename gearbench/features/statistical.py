@@ -49,7 +49,8 @@ from .base import SIGNALS, SignalFeature, SynchronousMixin, synchronous_signals
 class _Statistic(SynchronousMixin, SignalFeature):
     """One statistic of one signal of each record.  Parameters: ``signal`` (raw, tsa, difference,
     residual), ``fs`` (Hz), ``shaft_frequency`` (Hz) or ``samples_per_rev``, ``n_teeth``,
-    ``n_sidebands`` and ``shaft_orders`` (of the regular signal)."""
+    ``n_sidebands`` and ``shaft_orders`` (of the regular signal).
+    """
 
     name = ""
     _default_signal = "raw"
@@ -121,7 +122,8 @@ def fm0_from(tsa_sig, tsa_amp, n_teeth, n_harmonics=None):
 
 class FM0(_Statistic):
     """FM0 = PP(s) / Σ_{h=1}^{H} A_s(h·Z) of the TSA s (H = ``n_harmonics``, all mesh harmonics
-    below the Nyquist order by default)."""
+    below the Nyquist order by default).
+    """
 
     name = "fm0"
     _default_signal = "tsa"
@@ -183,7 +185,8 @@ class NA4Star(_Statistic):
     Zakrajsek 1994, NASA TM-106553): ``fit(X, y)`` takes the baseline from the records with label 0
     (healthy) of the training set, all of X when ``y`` is None; fitted ``baseline_m2_``.  Unlike
     NA4's running average over the recordings of a run, the baseline is fixed once fitted (fit one
-    per operating point)."""
+    per operating point).
+    """
 
     name = "na4_star"
     _default_signal = "residual"
@@ -212,7 +215,8 @@ def energy_operator_kurtosis(x, circular: bool) -> np.ndarray:
 class EnergyOperator(_Statistic):
     """EOP = kurtosis m4/m2² of ψ[x](n) = x(n)² − x(n−1)x(n+1) (Teager–Kaiser energy operator,
     :func:`gearbench.signals.teager_kaiser`; Ma 1995, Lebold et al. 2000).  Synchronous signals
-    (TSA, difference, residual: one revolution, periodic) are processed circularly."""
+    (TSA, difference, residual: one revolution, periodic) are processed circularly.
+    """
 
     name = "energy_operator_kurtosis"
     _default_signal = "tsa"
@@ -223,7 +227,8 @@ class EnergyOperator(_Statistic):
 
 class EnergyRatio(_Statistic):
     """ER = rms(d) / rms(y_regular − mean): energy of the difference signal against the regular
-    meshing components (mesh harmonics, ±n_sidebands sidebands and shaft_orders)."""
+    meshing components (mesh harmonics, ±n_sidebands sidebands and shaft_orders).
+    """
 
     name = "energy_ratio"
     _default_signal = "difference"

@@ -68,7 +68,8 @@ METHODS = ("fft", "zoom", "pencil")
 class ContactSegments:
     """Blocks of one revolution.  ``edges`` (n_blocks+1,) fractions of a revolution from 0 to 1;
     ``kind[i]`` "double"/"single" (or "block" for user edges); ``cycle[i]`` the mesh cycle index
-    (the tooth that entered mesh at its start); ``cracked[i]`` True if pinion tooth 0 is in contact."""
+    (the tooth that entered mesh at its start); ``cracked[i]`` True if pinion tooth 0 is in contact.
+    """
 
     edges: np.ndarray
     kind: tuple
@@ -103,7 +104,8 @@ def contact_segments(contact_ratio: float = 1.63, n_teeth: int = 25) -> ContactS
 
 def segments_from_edges(edges, samples_per_rev: int | None = None) -> ContactSegments:
     """User block edges: fractions of a revolution in [0, 1] (floats), or, with ``samples_per_rev``,
-    sample indices; strictly increasing."""
+    sample indices; strictly increasing.
+    """
     e = np.asarray(edges, dtype=np.float64)
     if e.ndim != 1 or e.size < 2 or not np.all(np.isfinite(e)):
         raise ValueError(f"edges must be a finite 1-D array of at least 2 block edges, got shape {e.shape}")
@@ -165,7 +167,7 @@ def matrix_pencil(y, fs: float, n_components: int = 6, pencil: int | None = None
     n = y.size
     m = 2 * v.integer("n_components", n_components, lo=1) + (1 if dc else 0)
     L = pencil if pencil is not None else max(m, n // 3)
-    if n - L < m or L < m:
+    if n - L < m or m > L:
         raise ValueError(f"block of {n} samples too short for n_components = {n_components} "
                          f"(needs n - pencil >= {m} and pencil >= {m})")
     idx = np.arange(n - L)[:, None] + np.arange(L + 1)[None, :]

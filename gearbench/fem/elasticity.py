@@ -56,7 +56,8 @@ class ElasticModel:
     def build(cls, tri: TriMesh, youngs_modulus: float, poisson_ratio: float, plane: str,
               fixed_boundary=None, fixed_dofs=None, order: int = 2) -> ElasticModel:
         """Assemble K, fix the dofs of the boundary facets whose midpoints (2, n) satisfy
-        ``fixed_boundary`` (callable → bool mask) and the ``fixed_dofs``, factorise K_ff (SuperLU)."""
+        ``fixed_boundary`` (callable → bool mask) and the ``fixed_dofs``, factorise K_ff (SuperLU).
+        """
         skfem = _skfem()
         from scipy.sparse.linalg import splu
         from skfem.models.elasticity import linear_elasticity
@@ -86,7 +87,8 @@ class ElasticModel:
 
     def solve(self, loads, prescribed=None):
         """Displacements (n_dofs, n_loads) for load vectors (n_dofs, n_loads); ``prescribed`` values of
-        the fixed dofs (default zero)."""
+        the fixed dofs (default zero).
+        """
         f = np.asarray(loads, dtype=float)
         one = f.ndim == 1
         f = f.reshape(self.n_dofs, -1)

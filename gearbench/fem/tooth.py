@@ -116,7 +116,8 @@ class ToothCompliance:
 
 def crack_segment(gear: Gear, crack: Crack, start_radius: float):
     """(mouth, tip) of the crack in the tooth frame (m): from the +h fillet point at ``start_radius``
-    along (−sin αc, cos αc), length q0."""
+    along (−sin αc, cos αc), length q0.
+    """
     fil, _ = flank(gear)
     r = np.hypot(fil[:, 0], fil[:, 1])
     if not (r[0] < start_radius < r[-1]):
@@ -135,7 +136,8 @@ def crack_segment(gear: Gear, crack: Crack, start_radius: float):
 
 def hertz_half_width(force_per_width, radius_1, radius_2, youngs_modulus, poisson_ratio):
     """Half width b = √(4·F'·R/(π·E*)) of the contact of two cylinders (plane strain, same material),
-    1/R = 1/R1 + 1/R2, 1/E* = 2(1 − ν²)/E (Johnson, Contact Mechanics, 1985, eq. 4.43)."""
+    1/R = 1/R1 + 1/R2, 1/E* = 2(1 − ν²)/E (Johnson, Contact Mechanics, 1985, eq. 4.43).
+    """
     rr = radius_1 * radius_2 / (radius_1 + radius_2)
     e_star = youngs_modulus / (2 * (1 - poisson_ratio ** 2))
     return np.sqrt(4 * force_per_width * rr / (math.pi * e_star))
@@ -287,7 +289,8 @@ def tooth_compliance(system: GearSystem, member: str = "pinion", s=None, crack: 
 def _crack_constraints(tri, model: ElasticModel, crack_xy):
     """Sparse B (n_pairs, n_dofs): B·u = normal opening of each pair of coincident crack-face nodes
     (vertices and the mid-side nodes of the crack edges; the tip is shared), the normal pointing
-    from the − face to the + face."""
+    from the − face to the + face.
+    """
     from scipy.sparse import coo_matrix
 
     mouth, tip = crack_xy
@@ -340,7 +343,8 @@ def _crack_contact(model: ElasticModel, b_mat, u):
 
 def _lcp(g, g0, max_iter: int = 500):
     """λ ≥ 0 with w = g0 + G·λ ≥ 0 and λ·w = 0 (G symmetric positive definite): active-set iteration
-    (Kunisch & Rendl's primal–dual active set, finite for an M-matrix and in practice here)."""
+    (Kunisch & Rendl's primal–dual active set, finite for an M-matrix and in practice here).
+    """
     n = g0.size
     tol = 1e-10 * np.abs(g0).max()
     active = g0 < 0

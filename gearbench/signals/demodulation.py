@@ -67,7 +67,8 @@ def check_band(points_per_rev: int, carrier_order: int, half_band: int) -> tuple
 
 def complex_envelope(spectrum: np.ndarray, n: int, carrier_order: int, half_band: int) -> np.ndarray:
     """Complex envelope e (…, n) from an rfft ``spectrum`` (…, n//2+1) of records of n points:
-    orders c−B..c+B shifted to −B..B, positive orders doubled (step 2 of the module docstring)."""
+    orders c−B..c+B shifted to −B..B, positive orders doubled (step 2 of the module docstring).
+    """
     c, b = carrier_order, half_band
     full = np.zeros(spectrum.shape[:-1] + (n,), dtype=np.complex128)
     band = 2.0 * spectrum[..., c - b: c + b + 1]

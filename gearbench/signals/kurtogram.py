@@ -43,7 +43,8 @@ EMPTY_BAND = 1e-20
 def spectral_kurtosis(x, fs: float, nperseg: int = 256) -> tuple[np.ndarray, np.ndarray]:
     """(frequencies (Hz), SK (n_records, n_freq) or (n_freq,)) from the STFT (Hann window, 3/4
     overlap, ``nperseg`` samples): SK(f) = ⟨|X(t,f)|⁴⟩_t / ⟨|X(t,f)|²⟩_t² − 2 (Antoni 2006, eq. 9
-    without the finite-sample correction).  NaN at frequencies with no energy (DC after the mean)."""
+    without the finite-sample correction).  NaN at frequencies with no energy (DC after the mean).
+    """
     from scipy.signal import stft
 
     xa, one_d = as_records("x", x, min_length=8)
@@ -73,7 +74,8 @@ def kurtogram_grid(n_levels: int) -> list[tuple[float, int]]:
 class Kurtogram:
     """SK of every band of the grid.  ``kurtosis`` (n_records, n_rows, max_bands), NaN past a row's
     bands and in an empty band (power below ``EMPTY_BAND`` × that of its level); ``levels`` and
-    ``n_bands`` (n_rows,); ``fs`` (Hz)."""
+    ``n_bands`` (n_rows,); ``fs`` (Hz).
+    """
 
     kurtosis: np.ndarray
     levels: np.ndarray
@@ -87,7 +89,8 @@ class Kurtogram:
 
     def best(self) -> dict:
         """Band of the largest SK of each record: {"kurtosis", "level", "f_lo", "f_hi", "centre"}
-        (arrays (n_records,); NaN for a record without a finite SK)."""
+        (arrays (n_records,); NaN for a record without a finite SK).
+        """
         k = self.kurtosis.reshape(self.kurtosis.shape[0], -1)
         ok = np.isfinite(k).any(axis=1)
         flat = np.argmax(np.where(np.isfinite(k), k, -np.inf), axis=1)
@@ -105,7 +108,8 @@ def max_levels(n_samples: int) -> int:
 
 def kurtogram(x, fs: float, n_levels: int = 4, *, spectrum: np.ndarray | None = None) -> Kurtogram:
     """Fast kurtogram of x (n,) or (n_records, n) on levels 0 … ``n_levels`` (module docstring).
-    ``spectrum``: rfft of the records, if already computed (the mean is ignored either way)."""
+    ``spectrum``: rfft of the records, if already computed (the mean is ignored either way).
+    """
     from scipy.fft import next_fast_len
 
     xa, _ = as_records("x", x, min_length=8)

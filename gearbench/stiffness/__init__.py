@@ -1,5 +1,6 @@
 """Time-varying mesh stiffness by the potential energy method (see :mod:`.tooth`, :mod:`.fillet`,
-:mod:`.mesh`)."""
+:mod:`.mesh`).
+"""
 
 from .fillet import fillet_compliance, hertz_compliance, sainsot_coefficient
 from .mesh import METHODS, MeshGrid, MeshStiffness, mesh_stiffness

@@ -150,7 +150,8 @@ class MeshGrid:
     def coefficients(self, values) -> np.ndarray:
         """Spline coefficients (..., n_cells_total, DEGREE + 1) of node values (..., n_nodes), each
         segment on its own.  Segments whose values equal those of the first entry along the first axis
-        (the cases: every mesh cycle the crack does not touch) are fitted once and copied."""
+        (the cases: every mesh cycle the crack does not touch) are fitted once and copied.
+        """
         values = np.asarray(values, dtype=float)
         lead = values.shape[:-1]
         v = values.reshape(lead[0] if lead else 1, -1, self.n_nodes)             # (cases, R, nodes)
@@ -173,7 +174,8 @@ class MeshGrid:
 
     def evaluate(self, coef, angle, segment=None) -> np.ndarray:
         """Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef`` (..., n_cells,
-        DEGREE + 1); ``segment`` forces the segment of each angle (one-sided values at breakpoints)."""
+        DEGREE + 1); ``segment`` forces the segment of each angle (one-sided values at breakpoints).
+        """
         angle = np.atleast_1d(np.asarray(angle, dtype=float))
         seg = self.segment_of(angle) if segment is None else np.broadcast_to(np.asarray(segment), angle.shape)
         start = self.breakpoints[seg]
@@ -259,7 +261,8 @@ class MeshStiffness:
 
     def km_at(self, angle, case: int = 0) -> np.ndarray:
         """Km (N/m) at pinion angles ``angle`` (rad) from the spline between the breakpoints
-        (right-continuous at a breakpoint)."""
+        (right-continuous at a breakpoint).
+        """
         return self.grid.evaluate(self.grid.coefficients(self.km[case]), angle)
 
 

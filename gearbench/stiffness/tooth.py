@@ -232,7 +232,8 @@ class ToothBeam:
         """P(s)^γ, s ∈ [0, 1]: normalised flank from the crack start (1) to the tip (0), method 3.
 
         γ = ``exponent`` (default :data:`METHOD3_CALIBRATED_EXPONENT`): γ = 1 is the flank itself,
-        γ < 1 bulges the limiting curve outwards (less dead zone), γ > 1 inwards."""
+        γ < 1 bulges the limiting curve outwards (less dead zone), γ > 1 inwards.
+        """
         g = METHOD3_CALIBRATED_EXPONENT if exponent is None else v.positive("exponent", exponent)
         s = np.linspace(0.0, 1.0, _N_SHAPE)
         hx = self.half_thickness(self.u_crack + s * (self.u_tip - self.u_crack))

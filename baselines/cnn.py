@@ -49,7 +49,7 @@ def _net(channels: int):
         def __init__(self):
             super().__init__()
             c = channels
-            kw = dict(kernel_size=9, padding=4, padding_mode="circular")
+            kw = {"kernel_size": 9, "padding": 4, "padding_mode": "circular"}
             self.body = nn.Sequential(nn.Conv1d(1, c, **kw), nn.ReLU(), nn.MaxPool1d(2),
                                       nn.Conv1d(c, 2 * c, **kw), nn.ReLU(), nn.MaxPool1d(2),
                                       nn.Conv1d(2 * c, 2 * c, **kw), nn.ReLU())

@@ -247,9 +247,9 @@ def train(out, env_kwargs: dict | None = None, total_timesteps: int = 6_000_000,
     venv = VecNormalize(base, norm_obs=False, norm_reward=True, gamma=hp["gamma"]) if hp["normalize_reward"] else base
     act = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[hp["activation"]]
     pkw = {"net_arch": list(hp["net_arch"]), "activation_fn": act}
-    common = dict(n_steps=hp["n_steps"], batch_size=hp["batch_size"], n_epochs=hp["n_epochs"], gamma=hp["gamma"],
-                  gae_lambda=hp["gae_lambda"], learning_rate=hp["learning_rate"], ent_coef=hp["ent_coef"],
-                  clip_range=hp["clip_range"], seed=seed, device="cpu", verbose=0)
+    common = {"n_steps": hp["n_steps"], "batch_size": hp["batch_size"], "n_epochs": hp["n_epochs"],
+              "gamma": hp["gamma"], "gae_lambda": hp["gae_lambda"], "learning_rate": hp["learning_rate"],
+              "ent_coef": hp["ent_coef"], "clip_range": hp["clip_range"], "seed": seed, "device": "cpu", "verbose": 0}
     if hp["algo"] == "RecurrentPPO":
         from sb3_contrib import RecurrentPPO
 

@@ -70,10 +70,10 @@ def build_set(name: str):
     jobs = []
     for plane in PLANES:
         for member in ("pinion", "gear"):
-            jobs.append((f"{member}-{plane}-0", dict(member=member, s=s, plane=plane, mesh=MESH)))
+            jobs.append((f"{member}-{plane}-0", {"member": member, "s": s, "plane": plane, "mesh": MESH}))
     for d in DEPTHS[name]:
-        jobs.append((f"pinion-strain-{d}", dict(member="pinion", s=s, plane="strain", mesh=MESH,
-                                                crack=gb.Crack(d * 1e-3, angle))))
+        jobs.append((f"pinion-strain-{d}", {"member": "pinion", "s": s, "plane": "strain", "mesh": MESH,
+                                            "crack": gb.Crack(d * 1e-3, angle)}))
     _build(f"set_{name}", system, jobs, inp)
 
 
@@ -86,12 +86,12 @@ def build_convergence():
     for d in (0.0, 1.2):
         crack = None if d == 0 else gb.Crack(d * 1e-3)
         for f in REFINE:
-            jobs.append((f"refine-{f}-{d}", dict(member="pinion", s=s, crack=crack, mesh=MESH.refined(f),
-                                                 _meta={"refine": f, "neighbours": None})))
+            jobs.append((f"refine-{f}-{d}", {"member": "pinion", "s": s, "crack": crack, "mesh": MESH.refined(f),
+                                             "_meta": {"refine": f, "neighbours": None}}))
         for nb in R.NEIGHBOURS:
-            jobs.append((f"neighbours-{nb}-{d}", dict(member="pinion", s=s, crack=crack,
-                                                      mesh=replace(MESH, neighbours=nb),
-                                                      _meta={"refine": 1.0, "neighbours": nb})))
+            jobs.append((f"neighbours-{nb}-{d}", {"member": "pinion", "s": s, "crack": crack,
+                                                  "mesh": replace(MESH, neighbours=nb),
+                                                  "_meta": {"refine": 1.0, "neighbours": nb}}))
     _build("convergence", system, jobs, inp)
 
 

@@ -16,7 +16,7 @@ import logging
 
 log = logging.getLogger("gearbench")
 
-JIT_OPTIONS = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
+JIT_OPTIONS = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 _state = {"installed": False, "announced": False}
 

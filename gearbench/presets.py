@@ -242,7 +242,7 @@ class GearSystem:
 BORE_A = 10e-3
 BORE_B = (10e-3, 15e-3)
 #: Potential-energy modelling choices closest to the FEM reference (see the module doc).
-PEM_CHOICES = dict(root_model="trochoid", crack_start="root", fillet_angle="root", fillet_distance="contact")
+PEM_CHOICES = {"root_model": "trochoid", "crack_start": "root", "fillet_angle": "root", "fillet_distance": "contact"}
 
 
 def shaft_diameter(torque: float, shear_stress: float = 40e6) -> float:
@@ -253,7 +253,7 @@ def shaft_diameter(torque: float, shear_stress: float = 40e6) -> float:
 def _set_a() -> GearSystem:
     mm = 1e-3
     deg = math.pi / 180
-    common = dict(module=2 * mm, pressure_angle=20 * deg, face_width=20 * mm, bore_radius=BORE_A)
+    common = {"module": 2 * mm, "pressure_angle": 20 * deg, "face_width": 20 * mm, "bore_radius": BORE_A}
     pair = GearPair(Gear(n_teeth=25, **common), Gear(n_teeth=30, **common), driver="pinion")
     inertia_p, inertia_g = 0.96e-4, 2.0e-4
     return GearSystem(
@@ -277,7 +277,7 @@ def _set_a() -> GearSystem:
 def _set_b() -> GearSystem:
     mm = 1e-3
     deg = math.pi / 180
-    common = dict(module=1.5 * mm, pressure_angle=20 * deg, face_width=15 * mm)
+    common = {"module": 1.5 * mm, "pressure_angle": 20 * deg, "face_width": 15 * mm}
     pair = GearPair(Gear(n_teeth=36, bore_radius=BORE_B[0], **common),
                     Gear(n_teeth=90, bore_radius=BORE_B[1], **common), driver="pinion")
     mass_p, mass_g = 0.289, 1.789

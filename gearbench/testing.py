@@ -41,7 +41,7 @@ def angle_form_healthy(gear, alpha1, E, nu):
     def fa(a):
         return (a2 - a) * math.cos(a) * s1 ** 2 / (2 * E * W * den(a))
 
-    opts = dict(epsabs=0, epsrel=1e-11, limit=200)
+    opts = {"epsabs": 0, "epsrel": 1e-11, "limit": 200}
     return tuple(quad(f, -alpha1, a2, **opts)[0] for f in (fb, fs, fa))
 
 
@@ -96,7 +96,7 @@ class XFormTooth:
                              1.2 * c1 ** 2 / (G * big_h), s1 ** 2 / (E * big_h)]) * w
 
         out = np.zeros(3)
-        opts = dict(epsabs=0, epsrel=1e-10, limit=400)
+        opts = {"epsabs": 0, "epsrel": 1e-10, "limit": 400}
         for k in range(3):
             def f_inv(al, k=k):
                 h, u, dx = self.profile(al)

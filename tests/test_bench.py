@@ -13,9 +13,9 @@ from gearbench import datasets as D
 from gearbench.bench import metrics, runner, tasks
 from gearbench.bench.config import ModelEntry, load_config
 
-TINY = dict(name="tiny", preset="A", scenarios=["uniform"], depths_mm=[0.0, 1.2], speeds_rpm=[2400.0],
-            loads_nm=[60.0], snr_db=[20.0], draws=2, units=4, revolutions=1, fs=40000.0,
-            points_per_mesh=20, n_slices=4)
+TINY = {"name": "tiny", "preset": "A", "scenarios": ["uniform"], "depths_mm": [0.0, 1.2], "speeds_rpm": [2400.0],
+        "loads_nm": [60.0], "snr_db": [20.0], "draws": 2, "units": 4, "revolutions": 1, "fs": 40000.0,
+        "points_per_mesh": 20, "n_slices": 4}
 
 
 @pytest.fixture(scope="module")
@@ -100,8 +100,8 @@ def _fake_meta(n_units=6):
                 for snr in (10.0, 20.0):
                     for sc in ("uniform", "depth_and_length"):
                         for d in (0.0, 0.2, 1.0):
-                            rows.append(dict(unit=u, speed_rpm=sp, load_nm=ld, snr_db=snr, scenario=sc,
-                                             depth_mm=d, cracked=d > 0, crack_level_pct=100 * d / 3.72))
+                            rows.append({"unit": u, "speed_rpm": sp, "load_nm": ld, "snr_db": snr, "scenario": sc,
+                                         "depth_mm": d, "cracked": d > 0, "crack_level_pct": 100 * d / 3.72})
     m = pd.DataFrame(rows)
     m.insert(0, "recording", np.arange(len(m)))
     return m

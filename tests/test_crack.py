@@ -44,10 +44,10 @@ def test_along_scenarios_and_series():
     assert len(C.series("paper6")) == 11 and len(C.series("paper4")) == 13
 
 
-@pytest.mark.parametrize("kw,field", [(dict(depth=-1e-4), "depth"), (dict(depth=float("nan")), "depth"),
-                                      (dict(depth=1e-3, angle=0.0), "angle"),
-                                      (dict(depth=1e-3, angle=math.pi / 2), "angle"),
-                                      (dict(depth=1e-3, end_depth=2e-3), "end_depth")])
+@pytest.mark.parametrize(("kw", "field"), [({"depth": -1e-4}, "depth"), ({"depth": float("nan")}, "depth"),
+                                           ({"depth": 1e-3, "angle": 0.0}, "angle"),
+                                           ({"depth": 1e-3, "angle": math.pi / 2}, "angle"),
+                                           ({"depth": 1e-3, "end_depth": 2e-3}, "end_depth")])
 def test_bad_crack_input(kw, field):
     with pytest.raises(ValueError, match=field):
         Crack(**kw)

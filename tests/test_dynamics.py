@@ -64,7 +64,7 @@ ORACLE_CASES = [
 ORACLE_TOL = {"6dof": 4e-4, "8dof": 9e-5, "8to6dof": 9e-5, "12dof": 3e-6}
 
 
-@pytest.mark.parametrize("model,ov,revs,drop,crack", ORACLE_CASES,
+@pytest.mark.parametrize(("model", "ov", "revs", "drop", "crack"), ORACLE_CASES,
                          ids=[f"{c[0]}-{'case20' if c[4] else 'healthy'}-{c[2]}rev" for c in ORACLE_CASES])
 def test_matches_solve_ivp(model, ov, revs, drop, crack):
     """yp matches DOP853 (rtol 1e-10) to relative L2 error below ORACLE_TOL[model] (issue 12,
@@ -353,7 +353,7 @@ def test_record_contents():
     assert rec.crack is CASE20 and rec.model == "8dof" and rec.fs == 200e3
 
 
-@pytest.mark.parametrize("build,field", [
+@pytest.mark.parametrize(("build", "field"), [
     (lambda: simulate(A, None, S(fs=20e3)), "fs"),
     (lambda: S(revolutions=0), "revolutions"),
     (lambda: S(revolutions=-1.0), "revolutions"),
@@ -376,8 +376,8 @@ def test_settings_identity():
     """The settings digest changes with every field and with nothing else; replace() validates."""
     base = S()
     assert S().digest() == base.digest()
-    for change in (dict(model="8dof"), dict(fs=100e3), dict(points_per_mesh=50), dict(rtol=1e-4),
-                   dict(steady_state_tol=None), dict(accuracy_check="all")):
+    for change in ({"model": "8dof"}, {"fs": 100e3}, {"points_per_mesh": 50}, {"rtol": 1e-4},
+                   {"steady_state_tol": None}, {"accuracy_check": "all"}):
         assert base.replace(**change).digest() != base.digest()
     with pytest.raises(ValueError, match="n_slices"):
         base.replace(n_slices=0)

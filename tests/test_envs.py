@@ -24,8 +24,8 @@ TINY_MEAS = {"revolutions": 3.0, "drop_revolutions": 1.0, "points_per_mesh": 20,
 
 
 def tiny(tmp_path, **kw):
-    base = dict(speeds_rpm=(2400.0,), loads=(30.0,), measurement=TINY_MEAS, n_depths=5, n_draws=4,
-                cache_dir=str(tmp_path / "cache"), progress=False, horizon=40, n_reference=2)
+    base = {"speeds_rpm": (2400.0,), "loads": (30.0,), "measurement": TINY_MEAS, "n_depths": 5, "n_draws": 4,
+            "cache_dir": str(tmp_path / "cache"), "progress": False, "horizon": 40, "n_reference": 2}
     base.update(kw)
     return base
 
@@ -68,7 +68,7 @@ def test_check_env_simulate(cache):
     check_env(env, skip_render_check=True)
 
 
-@pytest.mark.parametrize("fidelity,n", [("bank", 40), ("simulate", 4)])
+@pytest.mark.parametrize(("fidelity", "n"), [("bank", 40), ("simulate", 4)])
 def test_same_seed_same_episode(cache, fidelity, n):
     kw = tiny(cache, fidelity=fidelity, growth={"initiation_scale_hours": 0.0})
     a = rollout(GearInspectionEnv(**kw), 3, n)
@@ -143,7 +143,7 @@ def test_replacement_resets_the_crack(cache):
     assert -r == pytest.approx(env.cost_replacement + env.cost_downtime_per_hour * env.replacement_hours)
 
 
-@pytest.mark.parametrize("kw,field", [
+@pytest.mark.parametrize(("kw", "field"), [
     ({"cost_failure": -1.0}, "cost_failure"),
     ({"cost_inspection": -0.1}, "cost_inspection"),
     ({"replacement_hours": -2.0}, "replacement_hours"),
@@ -252,7 +252,7 @@ def _ode_depths(model, mat, schedule):
     return np.array(out)
 
 
-@pytest.mark.parametrize("threshold,schedule", [
+@pytest.mark.parametrize(("threshold", "schedule"), [
     (6.0, [(330.0, 0.2), (150.0, 1.0), (110.0, 0.5), (60.0, 2.0)] * 3),
     (0.0, [(330.0, 0.01), (110.0, 0.5), (150.0, 0.5), (60.0, 2.0)] * 6),
 ])

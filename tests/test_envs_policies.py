@@ -19,8 +19,8 @@ from gearbench.envs.gear_inspection import INSPECT, KEEP, REPLACE, GearInspectio
 
 MEAS = {"revolutions": 3.0, "points_per_mesh": 20, "n_slices": 5}
 #: one operating point at 40 N m; flaws of 150 µm are arrested at 40 N m and grow under the 120 N m peaks
-TINY = dict(speeds_rpm=(2400.0,), loads=(40.0,), n_depths=5, n_draws=16, progress=False, horizon=200,
-            measurement=MEAS, growth={"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6})
+TINY = {"speeds_rpm": (2400.0,), "loads": (40.0,), "n_depths": 5, "n_draws": 16, "progress": False, "horizon": 200,
+        "measurement": MEAS, "growth": {"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6}}
 
 
 @pytest.fixture(scope="module")
@@ -250,10 +250,10 @@ def test_belief_state_beats_run_to_failure(env, env_other_bank):
 #: of downtime, an inspection 1.0; 100 steps per episode.  Run-to-failure pays about three breakages per
 #: episode, a uniformly random policy pays more than that in replacements and inspections, a policy that
 #: replaces every ~30 h pays a tenth of it.
-CI_ENV = dict(speeds_rpm=(2400.0,), loads=(40.0,), n_depths=5, n_draws=16, progress=False, horizon=100,
-              peak_fraction=0.005, measurement=MEAS, cost_failure=20.0, cost_inspection=1.0,
-              growth={"initiation_scale_hours": 0.0, "initial_depth_median": 0.2e-3, "initial_depth_log_std": 0.05,
-                      "paris_c_log_std": 0.05})
+CI_ENV = {"speeds_rpm": (2400.0,), "loads": (40.0,), "n_depths": 5, "n_draws": 16, "progress": False, "horizon": 100,
+          "peak_fraction": 0.005, "measurement": MEAS, "cost_failure": 20.0, "cost_inspection": 1.0,
+          "growth": {"initiation_scale_hours": 0.0, "initial_depth_median": 0.2e-3, "initial_depth_log_std": 0.05,
+                     "paris_c_log_std": 0.05}}
 
 
 class _Uniform(R.Policy):

@@ -29,9 +29,9 @@ from gearbench import datasets as D
 from gearbench._io import sha256_bytes, sha256_file, temporary_dir
 from gearbench.cli import main
 
-SPEC = dict(name="faults", preset="A", scenarios=["uniform"], depths_mm=[0.0, 1.0], speeds_rpm=[1800.0],
-            loads_nm=[60.0], snr_db=[20.0], draws=1, units=3, revolutions=1, fs=30000.0, points_per_mesh=20,
-            n_slices=4)
+SPEC = {"name": "faults", "preset": "A", "scenarios": ["uniform"], "depths_mm": [0.0, 1.0], "speeds_rpm": [1800.0],
+        "loads_nm": [60.0], "snr_db": [20.0], "draws": 1, "units": 3, "revolutions": 1, "fs": 30000.0,
+        "points_per_mesh": 20, "n_slices": 4}
 REPO = Path(D.__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
@@ -49,8 +49,8 @@ def pristine(tmp_path_factory):
     spec = D.DatasetSpec(**SPEC)
     folder = D.build(spec, tmp_path_factory.mktemp("pristine"), workers=1, progress=False)
     ds = D.Dataset.open(folder, full=True)
-    return dict(spec=spec, folder=folder, manifest=(folder / "manifest.json").read_bytes(), signals=ds.signals(),
-                meta=ds.meta)
+    return {"spec": spec, "folder": folder, "manifest": (folder / "manifest.json").read_bytes(),
+            "signals": ds.signals(), "meta": ds.meta}
 
 
 @pytest.fixture

@@ -26,8 +26,8 @@ from gearbench.envs import measurement, model_files
 from gearbench.envs.gear_inspection import GearInspectionEnv
 
 MEAS = {"revolutions": 3.0, "points_per_mesh": 20, "n_slices": 5}
-TINY = dict(speeds_rpm=(2400.0,), loads=(40.0,), n_depths=5, n_draws=16, progress=False, horizon=30,
-            measurement=MEAS, growth={"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6})
+TINY = {"speeds_rpm": (2400.0,), "loads": (40.0,), "n_depths": 5, "n_draws": 16, "progress": False, "horizon": 30,
+        "measurement": MEAS, "growth": {"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6}}
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -153,7 +153,7 @@ def test_model_weights_with_a_pickled_array_are_refused(tmp_path, tiny_model):
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("edit,match", [
+@pytest.mark.parametrize(("edit", "match"), [
     (lambda m: m["network"].update(activation="os.system"), "activation"),
     (lambda m: m["network"].update(net_arch=[64, 10 ** 9]), "net_arch"),
     (lambda m: m.update(algo="__import__('os').system"), "algo"),
@@ -252,10 +252,10 @@ def test_damaged_or_foreign_bank_file_is_rebuilt(tmp_path, damage, caplog):
 
 
 # ---------------------------------------------------------------------------------------------- actions
-@pytest.mark.parametrize("action,exc", [(1.7, TypeError), ("1", TypeError), (np.float64(1.0), TypeError),
-                                        (1.0, TypeError), (True, TypeError), (None, TypeError),
-                                        (np.array([1]), TypeError), (3, ValueError), (-1, ValueError),
-                                        (np.int64(7), ValueError)])
+@pytest.mark.parametrize(("action", "exc"), [(1.7, TypeError), ("1", TypeError), (np.float64(1.0), TypeError),
+                                             (1.0, TypeError), (True, TypeError), (None, TypeError),
+                                             (np.array([1]), TypeError), (3, ValueError), (-1, ValueError),
+                                             (np.int64(7), ValueError)])
 def test_bad_actions_are_refused_naming_the_action(cache, action, exc):
     env = GearInspectionEnv(cache_dir=cache, **TINY)
     env.reset(seed=0)

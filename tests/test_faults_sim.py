@@ -17,11 +17,11 @@ from gearbench.dynamics.simulate import MAX_BYTES
 
 A = gb.presets.get("A")
 S = gb.SimulationSettings
-SPEC = dict(name="t", scenarios=["uniform"], depths_mm=[0.0, 0.5], speeds_rpm=[2400.0], loads_nm=[60.0],
-            snr_db=[20.0])
+SPEC = {"name": "t", "scenarios": ["uniform"], "depths_mm": [0.0, 0.5], "speeds_rpm": [2400.0], "loads_nm": [60.0],
+        "snr_db": [20.0]}
 
 
-@pytest.mark.parametrize("call,exc,name", [
+@pytest.mark.parametrize(("call", "exc", "name"), [
     (lambda: simulate("A"), TypeError, "system"),
     (lambda: simulate(A, 5), TypeError, "cracks"),
     (lambda: simulate(A, [None, 5]), TypeError, r"cracks\[1\]"),
@@ -76,9 +76,9 @@ def test_mesh_frequency_above_nyquist_is_refused():
         simulate(fast, None, S(fs=50e3, revolutions=2))
 
 
-@pytest.mark.parametrize("kw,name", [
-    (dict(fs=math.inf), "fs"), (dict(fs=2e7), "fs"), (dict(fs=-1.0), "fs"), (dict(fs=math.nan), "fs"),
-    (dict(steady_state_tol=0.5), "steady_state_tol"), (dict(accuracy_check="some"), "accuracy_check"),
+@pytest.mark.parametrize(("kw", "name"), [
+    ({"fs": math.inf}, "fs"), ({"fs": 2e7}, "fs"), ({"fs": -1.0}, "fs"), ({"fs": math.nan}, "fs"),
+    ({"steady_state_tol": 0.5}, "steady_state_tol"), ({"accuracy_check": "some"}, "accuracy_check"),
 ])
 def test_settings_out_of_range(kw, name):
     with pytest.raises(ValueError, match=name):
@@ -101,12 +101,12 @@ def test_fs_inf_in_a_dataset_toml_names_the_key(tmp_path):
         load_spec(path)
 
 
-@pytest.mark.parametrize("kw,name", [
-    (dict(speeds_rpm=[1e-3]), "speeds_rpm"),
-    (dict(speeds_rpm=[math.inf]), "speeds_rpm"),
-    (dict(speeds_rpm=[24000.0], fs=50e3), "speeds_rpm"),     # 3rd mesh harmonic + 3 sidebands > 25 kHz
-    (dict(snr_db=[120.0]), "snr_db"),
-    (dict(fs=1e8), "fs"),
+@pytest.mark.parametrize(("kw", "name"), [
+    ({"speeds_rpm": [1e-3]}, "speeds_rpm"),
+    ({"speeds_rpm": [math.inf]}, "speeds_rpm"),
+    ({"speeds_rpm": [24000.0], "fs": 50e3}, "speeds_rpm"),     # 3rd mesh harmonic + 3 sidebands > 25 kHz
+    ({"snr_db": [120.0]}, "snr_db"),
+    ({"fs": 1e8}, "fs"),
 ])
 def test_dataset_spec_bounds(kw, name):
     with pytest.raises(ValueError, match=name):

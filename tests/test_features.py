@@ -14,7 +14,7 @@ FS = 200e3
 FR = 40.0
 SPR = 5000
 Z = 25
-SYNC = dict(fs=FS, shaft_frequency=FR, n_teeth=Z)
+SYNC = {"fs": FS, "shaft_frequency": FR, "n_teeth": Z}
 
 
 def gear_records(n_records=4, n_revs=3, crack=0.0, seed=0, snr_noise=0.02):

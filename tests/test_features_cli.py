@@ -13,7 +13,7 @@ def _write(tmp_path, with_angle, cases=None):
     rng = np.random.default_rng(0)
     t = np.arange(15000) / 200e3
     yp = np.cos(2 * np.pi * 1000 * t) + 0.01 * rng.standard_normal((3, t.size))
-    data = dict(yp=yp, fs=np.float64(200e3))
+    data = {"yp": yp, "fs": np.float64(200e3)}
     if with_angle:
         data["angle"] = 2 * np.pi * 40.0 * t
     if cases is not None:

@@ -127,7 +127,7 @@ def test_dominant_harmonic_is_chosen_per_record():
     g, *_ = tooth_bump(3.0)
     s3 = 3.0 * np.cos(3 * Z * TH + 0.1 * g) + 0.4 * np.cos(Z * TH)
     X = np.vstack([s1, s3])
-    kw = dict(samples_per_rev=P, n_teeth=Z)
+    kw = {"samples_per_rev": P, "n_teeth": Z}
     dom = F.NarrowbandDemodulation(**kw).fit(X).transform(X)
     np.testing.assert_array_equal(dom[0], F.NarrowbandDemodulation(harmonic=1, **kw).fit(X).transform(X)[0])
     np.testing.assert_array_equal(dom[1], F.NarrowbandDemodulation(harmonic=3, **kw).fit(X).transform(X)[1])

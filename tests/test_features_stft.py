@@ -116,7 +116,7 @@ def synthetic_revolutions(n_records, n_revs, shift, noise, seed):
 def test_segment_stft_shift_detects_crack_blocks():
     healthy = synthetic_revolutions(2, 3, 0.0, 0.0, 0)
     cracked = synthetic_revolutions(2, 3, -300.0, 0.0, 1)
-    kw = dict(band=(5000, 20000), rank=1)
+    kw = {"band": (5000, 20000), "rank": 1}
     pencil = F.get("segment_stft_shift", method="pencil", n_components=1, **kw).fit(healthy)
     s = pencil.transform(cracked)
     assert s.shape == (2, 50)
@@ -133,7 +133,7 @@ def test_segment_stft_shift_detects_crack_blocks():
 def test_synchronous_average_reduces_estimator_noise():
     healthy = synthetic_revolutions(1, 16, 0.0, 0.0, 0)
     noisy = synthetic_revolutions(4, 16, 0.0, 0.07, 5)        # ~20 dB per block
-    kw = dict(method="pencil", n_components=1, band=(5000, 20000), rank=1)
+    kw = {"method": "pencil", "n_components": 1, "band": (5000, 20000), "rank": 1}
     one = F.get("segment_stft_shift", synchronous_average=False, **kw).fit(healthy).transform(noisy)
     avg = F.get("segment_stft_shift", synchronous_average=True, **kw).fit(healthy).transform(noisy)
     # std over blocks and records: averaging 16 revolutions should divide it by about 4

@@ -17,9 +17,9 @@ from gearbench import datasets as D
 from gearbench.bench import cache, featurize
 from gearbench.bench.signals_input import tsa_matrix
 
-TINY = dict(name="tinyfeat", scenarios=["uniform"], depths_mm=[0.0, 1.2], speeds_rpm=[2400.0, 3000.0],
-            loads_nm=[60.0], snr_db=[20.0], draws=2, units=3, revolutions=2, fs=40000.0,
-            points_per_mesh=20, n_slices=4)
+TINY = {"name": "tinyfeat", "scenarios": ["uniform"], "depths_mm": [0.0, 1.2], "speeds_rpm": [2400.0, 3000.0],
+        "loads_nm": [60.0], "snr_db": [20.0], "draws": 2, "units": 3, "revolutions": 2, "fs": 40000.0,
+        "points_per_mesh": 20, "n_slices": 4}
 
 
 @pytest.fixture(scope="module")

@@ -62,10 +62,10 @@ def test_driver_reverses_the_path():
     assert float(g.engagement_position(0.0)) == pytest.approx(pair.s_end)
 
 
-@pytest.mark.parametrize("field,value", [("module", -1.0), ("n_teeth", 3), ("pressure_angle", 0.0),
-                                         ("face_width", float("nan")), ("bore_radius", 0.05)])
+@pytest.mark.parametrize(("field", "value"), [("module", -1.0), ("n_teeth", 3), ("pressure_angle", 0.0),
+                                              ("face_width", float("nan")), ("bore_radius", 0.05)])
 def test_bad_gear_input_names_the_field(field, value):
-    kw = dict(n_teeth=25, module=2e-3, pressure_angle=math.radians(20), face_width=0.02, bore_radius=0.01)
+    kw = {"n_teeth": 25, "module": 2e-3, "pressure_angle": math.radians(20), "face_width": 0.02, "bore_radius": 0.01}
     kw[field] = value
     with pytest.raises((ValueError, TypeError), match=field):
         Gear(**kw)
@@ -73,8 +73,8 @@ def test_bad_gear_input_names_the_field(field, value):
 
 def test_contact_ratio_below_one_is_refused():
     # addendum shortened until the path of contact is shorter than the base pitch
-    kw = dict(module=2e-3, pressure_angle=math.radians(20), face_width=0.02, bore_radius=0.01,
-              addendum_coef=0.4)
+    kw = {"module": 2e-3, "pressure_angle": math.radians(20), "face_width": 0.02, "bore_radius": 0.01,
+          "addendum_coef": 0.4}
     with pytest.raises(ValueError, match="contact_ratio"):
         GearPair(Gear(n_teeth=25, **kw), Gear(n_teeth=30, **kw))
 

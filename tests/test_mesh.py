@@ -69,7 +69,7 @@ def test_spline_interpolates_and_is_c4():
     np.testing.assert_allclose(poly, ref, rtol=0, atol=1e-13 * np.max(np.abs(ref)))
 
 
-@pytest.mark.parametrize("method,tol", [(1, 2e-7), (3, 1.5e-6)])
+@pytest.mark.parametrize(("method", "tol"), [(1, 2e-7), (3, 1.5e-6)])
 def test_km_between_breakpoints_is_converged_at_25_points_per_mesh(method, tol):
     """Km of case 20 from the spline on the 25-points-per-mesh grid against Km computed directly at
     the nodes of an 800-points grid (on the same side of each breakpoint), relative; tolerances 10x the

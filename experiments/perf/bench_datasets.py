@@ -28,7 +28,7 @@ import sys
 import tempfile
 import time
 
-PATHS = (("1 process, numba threads", dict(workers=1)), ("2 worker processes", dict(workers=2)),
+PATHS = (("1 process, numba threads", {"workers": 1}), ("2 worker processes", {"workers": 2}),
          ("Dask LocalCluster (2 workers)", None))
 
 

@@ -95,7 +95,8 @@ def test_cnn_early_stopping_restores_the_best_epoch():
     curve = np.asarray(est.val_loss_curve_)
     assert est.best_epoch_ == int(np.argmin(curve))
     assert len(curve) == len(est.loss_curve_)
-    assert len(curve) < 60 and len(curve) == est.best_epoch_ + 1 + 3  # stopped by patience, not by epochs
+    assert len(curve) < 60
+    assert len(curve) == est.best_epoch_ + 1 + 3  # stopped by patience, not by epochs
     s = est.decision_function(X[120:180]).astype(np.float64)
     yv = y[120:180]
     bce = np.mean(np.logaddexp(0, s) - yv * s)  # BCE with logits, independent of torch
@@ -110,7 +111,9 @@ def test_cnn_early_stopping_restores_the_best_epoch():
 def test_every_declared_grid_point_builds_its_model():
     """Each combination of each registered grid is a valid set of parameters of its model."""
     names = models.builtin_names()  # loads the plug-in registry
-    assert models.param_grid("cnn") and models.param_grid("logreg") and models.param_grid("condnorm")
+    assert models.param_grid("cnn")
+    assert models.param_grid("logreg")
+    assert models.param_grid("condnorm")
     for name in names:
         if name == "threshold":  # a family (threshold:<feature>), not a model
             continue

@@ -65,7 +65,8 @@ def test_condition_normaliser_recovers_the_power_law_and_uses_healthy_rows_only(
     np.testing.assert_allclose(cn.coef_[0, 1:], [B_SPEED, B_LOAD], atol=0.1)
     np.testing.assert_allclose(cn.coef_[1, 1:], [0.0, 0.0], atol=0.1)
     z = cn.transform(X)
-    assert abs(z[y == 0, 0].mean()) < 1e-9 and z[y == 0, 0].std() == pytest.approx(1.0, rel=0.01)
+    assert abs(z[y == 0, 0].mean()) < 1e-9
+    assert z[y == 0, 0].std() == pytest.approx(1.0, rel=0.01)
     # a 1.5× crack is a +50 % ratio: 0.5 / σ scatter units (achieved within 0.3 %)
     assert z[y == 1, 0].mean() == pytest.approx(0.5 / cn.scale_[0], rel=0.03)
     # cracked rows do not move the healthy model

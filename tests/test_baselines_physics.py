@@ -61,7 +61,8 @@ def test_physics_inverse_round_trip_through_the_simulator():
     the residual kurtosis of two revolutions moves from 2.86 (healthy) to only 3.00 at 0.9 mm."""
     depths = (0.0, 0.9, 1.2, 1.5)
     a, b = (simulated_feature_grid(depths, 3000.0, 60.0, draws=1, snr_db=40.0, random_state=s) for s in (7, 8))
-    assert a.shape == (4, 6) and np.all(np.isfinite(a))
+    assert a.shape == (4, 6)
+    assert np.all(np.isfinite(a))
     est = PhysicsInverseDepth(depths_mm=depths, draws=1, snr_db=40.0)
     rows = pd.DataFrame(np.vstack([a[0], b[0], a[2], a[3]]), columns=list(est.features))
     rows["op_speed_rpm"], rows["op_load_nm"] = 3000.0, 60.0

@@ -58,7 +58,8 @@ def test_minirocket_penalty_is_the_best_on_validation_and_fits_are_deterministic
     a = multi.fit(X[:150], y[:150]).decision_function(X[220:])
     b = MiniRocketDetector(variant="multirocket", num_kernels=84, random_state=4).fit(X[:150], y[:150])
     np.testing.assert_array_equal(a, b.decision_function(X[220:]))
-    assert multi.alpha_selection_ == "leave-one-out" and multi.n_rocket_features_ == 8 * 84
+    assert multi.alpha_selection_ == "leave-one-out"
+    assert multi.n_rocket_features_ == 8 * 84
 
 
 def test_minirocket_depth_regressor_reads_the_pulse_amplitude():

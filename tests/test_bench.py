@@ -35,7 +35,8 @@ def test_dataset_layout_and_labels(tiny):
     assert set(m["cracked"]) == {False, True}
     np.testing.assert_allclose(m.loc[m.cracked, "crack_level_pct"], 100 * 1.2 / 3.72)
     x = tiny.signals()
-    assert x.dtype == np.float32 and x.shape == (16, 40000 * 60 // 2400)
+    assert x.dtype == np.float32
+    assert x.shape == (16, 40000 * 60 // 2400)
     assert np.all(np.isfinite(x))
     # units differ (variability), draws differ (noise and phase)
     assert not np.allclose(x[0], x[2])
@@ -150,10 +151,12 @@ def test_splits_are_disjoint_in_units_and_recordings(name):
     for seed in range(task.repetitions):
         for sp in task.splits(meta, seed):
             sets = {k: set(sp[k]) for k in ("train", "val", "test")}
-            assert not (sets["train"] & sets["test"]) and not (sets["val"] & sets["test"])
+            assert not (sets["train"] & sets["test"])
+            assert not (sets["val"] & sets["test"])
             assert not (sets["train"] & sets["val"])
             units = {k: set(meta.unit.iloc[sp[k]]) for k in ("train", "val", "test")}
-            assert not (units["train"] & units["test"]) and not (units["val"] & units["test"])
+            assert not (units["train"] & units["test"])
+            assert not (units["val"] & units["test"])
             assert not (units["train"] & units["val"])
             if task.holdout:
                 held = task.holdout_values(meta)
@@ -217,11 +220,14 @@ def test_result_records_are_immutable_json(tiny, tmp_path):
     (path,) = (tmp_path / "detect" / "threshold_raw_rms").glob("seed3-*.json")
     assert path.name == f"seed3-{rec['key'][:16]}.json"
     on_disk = json.loads(path.read_text())
-    assert on_disk["dataset_hash"] == tiny.spec.content_hash() and on_disk["seed"] == 3
-    assert on_disk["dataset_digest"] == tiny.digest and runner.is_sealed(on_disk)
+    assert on_disk["dataset_hash"] == tiny.spec.content_hash()
+    assert on_disk["seed"] == 3
+    assert on_disk["dataset_digest"] == tiny.digest
+    assert runner.is_sealed(on_disk)
     for key in ("package_version", "wall_time_s", "scores", "folds", "test", "protocol", "key_fields"):
         assert key in on_disk
     mtime = path.stat().st_mtime_ns
     again = runner.run_one(tasks.get("detect"), tiny, feats, entry, 3, tmp_path)
-    assert path.stat().st_mtime_ns == mtime and again["created"] == rec["created"]
+    assert path.stat().st_mtime_ns == mtime
+    assert again["created"] == rec["created"]
     shutil.rmtree(tmp_path / "detect")

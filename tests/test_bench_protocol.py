@@ -59,7 +59,8 @@ def test_small_datasets_get_one_fold_per_unit_and_bad_seeds_are_refused():
 def test_records_state_their_folds_and_test_units(fake, tmp_path):
     ds, feats = fake
     rec = runner.run_one(tasks.get("shift_load"), ds, feats, ModelEntry(name="threshold:f"), 2, tmp_path)
-    assert rec["protocol"] == tasks.get("shift_load").protocol() and rec["repetition"] == 2
+    assert rec["protocol"] == tasks.get("shift_load").protocol()
+    assert rec["repetition"] == 2
     t = rec["test"]
     by_fold = {f["fold"]: f for f in rec["folds"]}
     assert len(by_fold) == 5
@@ -70,7 +71,8 @@ def test_records_state_their_folds_and_test_units(fake, tmp_path):
         assert unit in by_fold[fold]["test_units"]
     assert sorted(u for f in by_fold.values() for u in f["test_units"]) == list(range(12))
     held = ds.meta.set_index("recording").loc[t["recording"], "load_nm"]
-    assert set(held) == {60.0} and len(set(t["recording"])) == len(t["recording"])
+    assert set(held) == {60.0}
+    assert len(set(t["recording"])) == len(t["recording"])
 
 
 # -- validation: grids, X_val, X_target ---------------------------------------------------------------
@@ -125,7 +127,8 @@ def test_grid_is_selected_on_validation_ties_first(fake, tmp_path):
         assert all(f["chosen_params"] == {"informative": True} for f in rec["folds"])
         fixed = runner.run_one(tasks.get("detect"), ds, feats,
                                ModelEntry(name="tunable_test", params={"informative": False}), 0, tmp_path)
-        assert fixed["param_grid"] == {} and all(len(f["candidates"]) == 1 for f in fixed["folds"])
+        assert fixed["param_grid"] == {}
+        assert all(len(f["candidates"]) == 1 for f in fixed["folds"])
     finally:
         registry._REGISTRY.pop("tunable_test")
 
@@ -135,10 +138,12 @@ def test_fit_receives_validation_units_and_unlabelled_targets(fake, tmp_path):
     Spy.seen.clear()
     spy = ModelEntry(name="spy", **{"import": "tests.test_bench_protocol:Spy"})
     rec = runner.run_one(tasks.get("detect"), ds, feats, spy, 1, tmp_path)
-    assert rec["transductive"] is True and len(Spy.seen) == 5
+    assert rec["transductive"] is True
+    assert len(Spy.seen) == 5
     rec_of = ds.meta["recording"].to_numpy()
     for f, seen in zip(tasks.get("detect").splits(ds.meta, 1), Spy.seen, strict=True):
-        assert seen["val"] == set(rec_of[f["val"]]) and seen["target"] == set(rec_of[f["test"]])
+        assert seen["val"] == set(rec_of[f["val"]])
+        assert seen["target"] == set(rec_of[f["test"]])
         assert seen["train"] == set(rec_of[f["train"]])
         np.testing.assert_array_equal(seen["y_val"], ds.meta["cracked"].to_numpy()[f["val"]].astype(int))
         assert seen["target_columns"] == list(feats.columns)  # inputs only: no label, no metadata column
@@ -183,7 +188,8 @@ def test_a_deployed_threshold_never_sees_test_data(fake, tmp_path, model):
         s = [sc for sc, f, y in zip(t["score"], t["fold"], t["target"], strict=True) if f == 0 and y == 0]
         return np.mean(np.asarray(s) > thr)
 
-    assert fpr0(before) < 0.2 and fpr0(after) == 1.0
+    assert fpr0(before) < 0.2
+    assert fpr0(after) == 1.0
     # a threshold read off the test healthy scores (the oracle) would have moved: the test can fail
     assert metrics.threshold_at_fpr(shifted["f"].to_numpy()[healthy0]) != metrics.threshold_at_fpr(
         feats["f"].to_numpy()[healthy0])
@@ -256,22 +262,28 @@ def test_paired_differences_ranks_and_aggregate(fake, tmp_path):
             for s in (0, 1)]
     board = leaderboard.analyse(recs, n_boot=200)
     det = board.tasks["detect"]
-    assert det.n_units == 12 and det.seeds == [0, 1]
+    assert det.n_units == 12
+    assert det.seeds == [0, 1]
     assert {m.model for m in det.models[:2]} == {"threshold:f", "same_as_f"}
     paired = {p["model"]: p for p in det.paired}
     twin = paired["same_as_f" if det.models[0].model == "threshold:f" else "threshold:f"]
-    assert twin["diff"] == twin["low"] == twin["high"] == 0.0 and twin["verdict"] == "ties with the best"
-    assert paired["random"]["high"] < 0 and "beats it" in paired["random"]["verdict"]
+    assert twin["diff"] == twin["low"] == twin["high"] == 0.0
+    assert twin["verdict"] == "ties with the best"
+    assert paired["random"]["high"] < 0
+    assert "beats it" in paired["random"]["verdict"]
     for m in det.models:
         p, lo, hi = m.scores["auroc"]
         assert lo <= p <= hi
     ranks = board.ranks["detect"]
-    assert ranks["autorank"] is not None and ranks["tasks"] == DETECT_TASKS
+    assert ranks["autorank"] is not None
+    assert ranks["tasks"] == DETECT_TASKS
     assert ranks["mean_rank"]["random"] > ranks["mean_rank"]["threshold:f"]
     agg = ranks["aggregate"]
     assert agg["random"][2] < agg["threshold:f"][1]  # intervals apart
     assert agg["random"][1] < 0.5 < agg["random"][2]
     paths = leaderboard.render(board, tmp_path / "lb")
-    assert "cd_detect" in paths and (tmp_path / "lb" / "cd_detect.png").stat().st_size > 5000
+    assert "cd_detect" in paths
+    assert (tmp_path / "lb" / "cd_detect.png").stat().st_size > 5000
     text = (tmp_path / "lb" / "paired.md").read_text()
-    assert "12 units / " in text and "ties with the best" in text
+    assert "12 units / " in text
+    assert "ties with the best" in text

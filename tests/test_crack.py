@@ -26,7 +26,8 @@ def test_paper2_tables():
         assert [round(c.depth * 1e3, 4) for c in cases] == list(C.PAPER2_Q0_MM)
     dl = C.paper2_cases("depth_and_length")
     assert dl[5].length == pytest.approx(10e-3)  # case 6: q0 0.4, Wc 10 mm
-    assert dl[19].end_depth == pytest.approx(1.355e-3) and dl[19].length is None
+    assert dl[19].end_depth == pytest.approx(1.355e-3)
+    assert dl[19].length is None
     assert C.paper2_cases("parabolic_depth")[10].end_depth == 0.0
 
 
@@ -41,7 +42,8 @@ def test_along_scenarios_and_series():
     assert C.along("parabolic_length", 0.9e-3, max_depth=1.8e-3).length == pytest.approx(10e-3)
     for name in C.SERIES:
         assert len(C.series(name)) >= 4
-    assert len(C.series("paper6")) == 11 and len(C.series("paper4")) == 13
+    assert len(C.series("paper6")) == 11
+    assert len(C.series("paper4")) == 13
 
 
 @pytest.mark.parametrize(("kw", "field"), [({"depth": -1e-4}, "depth"), ({"depth": float("nan")}, "depth"),
@@ -73,8 +75,10 @@ def test_a_crack_of_full_length_ends_at_zero_depth():
     full = Crack(depth=1e-3, length=w)
     np.testing.assert_allclose(full.depth_profile(z, w), Crack(depth=1e-3, end_depth=0.0).depth_profile(z, w),
                                rtol=1e-12, atol=1e-18)
-    assert full.end_depth_at(w) == 0.0 and full.length_at(w) == w
-    assert Crack(depth=1e-3).end_depth_at(w) == 1e-3 and Crack(depth=1e-3).length_at(w) == w
+    assert full.end_depth_at(w) == 0.0
+    assert full.length_at(w) == w
+    assert Crack(depth=1e-3).end_depth_at(w) == 1e-3
+    assert Crack(depth=1e-3).length_at(w) == w
     assert Crack(depth=1e-3, length=0.005).end_depth_at(w) == 0.0
 
 

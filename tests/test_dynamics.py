@@ -145,7 +145,8 @@ def test_dp5_keeps_fifth_order_at_3000rpm_50khz():
     ref = integrate(prob, 64, parallel=False)[0, :, 0]
     ac = np.linalg.norm(ref - ref.mean())
     errs = [np.linalg.norm(integrate(prob, n, parallel=False)[0, :, 0] - ref) / ac for n in (2, 4, 8)]
-    assert errs[0] / errs[1] > 2 ** 4.5 and errs[1] / errs[2] > 2 ** 4.5, errs
+    assert errs[0] / errs[1] > 2 ** 4.5, errs
+    assert errs[1] / errs[2] > 2 ** 4.5, errs
 
 
 def test_periodic_steady_state_is_repeated():
@@ -194,7 +195,8 @@ def test_step_is_refined_until_rtol_is_met(caplog):
     assert err / 2 < est < 2 * err, (est, err)
     with caplog.at_level(logging.WARNING, logger="gearbench.dynamics.simulate"):
         rec = simulate(A, CASE20, st.replace(substeps=2))[0]
-    assert rec.provenance["substeps"] == 2 and "exceeds rtol" in caplog.text
+    assert rec.provenance["substeps"] == 2
+    assert "exceeds rtol" in caplog.text
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -305,7 +307,8 @@ def test_third_peak_moves_most_with_km():
     p1 = peak_frequencies(*frf(A, "6dof", 3.55e8, fr))
     p2 = peak_frequencies(*frf(A, "6dof", 1.99e8, fr))
     shift = np.abs(p1 - p2)
-    assert np.argmax(shift) == 2 and shift[2] > 5 * max(shift[:2])
+    assert np.argmax(shift) == 2
+    assert shift[2] > 5 * max(shift[:2])
 
 
 def test_eigenfrequencies_match_hand_values():
@@ -315,7 +318,8 @@ def test_eigenfrequencies_match_hand_values():
     fx_g = math.sqrt(A.bearing_stiffness_g / A.mass_g) / (2 * math.pi)
     fx_p = math.sqrt(A.bearing_stiffness_p / A.mass_p) / (2 * math.pi)
     und = modes(A, "6dof", 3.0e8, damped=False).natural_frequencies
-    assert np.min(np.abs(und - fx_g)) < 1e-6 * fx_g and np.min(np.abs(und - fx_p)) < 1e-6 * fx_p
+    assert np.min(np.abs(und - fx_g)) < 1e-6 * fx_g
+    assert np.min(np.abs(und - fx_p)) < 1e-6 * fx_p
     assert np.all(md.frequencies <= md.natural_frequencies + 1e-9)
 
 
@@ -342,15 +346,20 @@ def test_record_contents():
     angle = ωp·t (one read-only array shared by the records), states of every DOF, provenance with
     the version and the step."""
     recs = simulate(A, [None, CASE20], S(model="8dof"), dofs=True)
-    assert recs[0].angle is recs[1].angle and not recs[0].angle.flags.writeable
+    assert recs[0].angle is recs[1].angle
+    assert not recs[0].angle.flags.writeable
     rec = recs[1]
-    assert rec.yp.dtype == np.float64 and rec.yp.size == 15000
+    assert rec.yp.dtype == np.float64
+    assert rec.yp.size == 15000
     assert set(rec.states) == set(assemble(A, "8dof").dofs)
     np.testing.assert_array_equal(rec.states["yp"], rec.yp)
     assert rec.angle[0] == pytest.approx(2 * math.pi, rel=1e-12)
     np.testing.assert_allclose(np.diff(rec.angle), A.speed_p / 200e3, rtol=1e-9)
-    assert rec.provenance["version"] == gb.__version__ and rec.provenance["substeps"] >= 1
-    assert rec.crack is CASE20 and rec.model == "8dof" and rec.fs == 200e3
+    assert rec.provenance["version"] == gb.__version__
+    assert rec.provenance["substeps"] >= 1
+    assert rec.crack is CASE20
+    assert rec.model == "8dof"
+    assert rec.fs == 200e3
 
 
 @pytest.mark.parametrize(("build", "field"), [
@@ -412,7 +421,8 @@ def test_proportional_mesh_damping_used_for_set_b():
     with our mean zone stiffnesses the Cm ratio must match 1147/869 within 5 % (the seed gives no
     set-B Km; achieved 2 %), and the preset ξ must give the two-pair value within 10 % (achieved 5 %)."""
     m = assemble(B, "8dof")
-    assert m.cm_const == 0.0 and m.cm_sqrt > 0
+    assert m.cm_const == 0.0
+    assert m.cm_sqrt > 0
     ms = gb.mesh_stiffness(B, None)
     c_double, c_single = m.mesh_damping(ms.double_zone().mean()), m.mesh_damping(ms.single_zone().mean())
     assert c_double / c_single == pytest.approx(1147.0 / 869.0, rel=0.05)
@@ -444,5 +454,7 @@ def test_compilation_is_announced_once_and_not_on_a_cache_hit(tmp_path):
            "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     runs = [subprocess.run([sys.executable, "-c", "import gearbench_probe"], env=env, capture_output=True,
                            text=True, check=True, cwd=tmp_path).stdout for _ in range(2)]
-    assert runs[0].count("compiling numba kernels (first run only") == 1 and runs[0].strip().endswith("6")
-    assert "compiling" not in runs[1] and runs[1].strip() == "6"
+    assert runs[0].count("compiling numba kernels (first run only") == 1
+    assert runs[0].strip().endswith("6")
+    assert "compiling" not in runs[1]
+    assert runs[1].strip() == "6"

@@ -59,7 +59,8 @@ def test_check_env_bank(cache):
     env = gym.make("gearbench/GearInspection-v0", **tiny(cache))
     check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=0)
-    assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape == (12,)
+    assert obs.dtype == np.float32
+    assert obs.shape == env.observation_space.shape == (12,)
     assert env.observation_space.dtype == np.float32
 
 
@@ -82,7 +83,8 @@ def test_same_seed_same_episode(cache, fidelity, n):
 def test_bank_cached_on_disk_and_reloaded(cache):
     env = GearInspectionEnv(**tiny(cache))
     bank = env.bank
-    assert bank.path is not None and bank.path.exists()
+    assert bank.path is not None
+    assert bank.path.exists()
     measurement._BANKS.clear()
     env2 = GearInspectionEnv(**tiny(cache))
     assert env2.bank is not bank
@@ -114,7 +116,8 @@ def test_episode_accounting_and_failure(cache):
             assert info["depth"] == 0.0  # the broken pinion was replaced
         if trunc:
             break
-    assert trunc and failures >= 1
+    assert trunc
+    assert failures >= 1
     assert math.isclose(total, info["total_cost"], rel_tol=1e-12)
     assert info["total_downtime_hours"] == pytest.approx(failures * env.failure_hours)
 
@@ -128,9 +131,12 @@ def test_inspection_reveals_large_cracks(cache):
     env.reset(seed=2)
     env._crack.depth = 1.5e-3
     obs, r, *_, info = env.step(1)
-    assert info["inspection"] == 1.0 and obs[10] == 1.0
-    assert obs[11] == pytest.approx(1.5e-3, rel=1e-6) and not info["failed"]
-    assert info["operating_hours"] == 0.0 and info["depth"] == 1.5e-3  # the machine stood still
+    assert info["inspection"] == 1.0
+    assert obs[10] == 1.0
+    assert obs[11] == pytest.approx(1.5e-3, rel=1e-6)
+    assert not info["failed"]
+    assert info["operating_hours"] == 0.0
+    assert info["depth"] == 1.5e-3  # the machine stood still
     assert -r == pytest.approx(env.cost_inspection + env.cost_downtime_per_hour * env.inspection_hours)
 
 
@@ -139,7 +145,8 @@ def test_replacement_resets_the_crack(cache):
     env.reset(seed=5)
     env._crack.depth = 1.0e-3
     obs, r, *_, info = env.step(2)
-    assert info["depth"] < 0.5e-3 and obs[8] == pytest.approx(env.step_hours)
+    assert info["depth"] < 0.5e-3
+    assert obs[8] == pytest.approx(env.step_hours)
     assert -r == pytest.approx(env.cost_replacement + env.cost_downtime_per_hour * env.replacement_hours)
 
 
@@ -232,7 +239,8 @@ def test_arrest_depth_is_where_the_threshold_is_reached():
         a_th = g.arrest_depth(stress)
         assert 0.0 < a_th < g.critical_depth
         assert g.effective_k_per_stress(a_th) * stress == pytest.approx(g.threshold_sif_range, rel=1e-9)
-        assert g.rate_per_c(0.99 * a_th, stress) == 0.0 and g.rate_per_c(1.01 * a_th, stress) > 0.0
+        assert g.rate_per_c(0.99 * a_th, stress) == 0.0
+        assert g.rate_per_c(1.01 * a_th, stress) > 0.0
     assert g.arrest_depth(5.0) == math.inf  # nothing grows
     assert g.arrest_depth(1200.0) == 0.0  # above the endurance limit every depth grows
     # ΔK_eff grows monotonically with depth (the bisection relies on it)

@@ -41,7 +41,8 @@ def env_other_bank(cache):
 def test_run_to_failure_fails_and_replacement_prevents(env):
     seeds = range(5)
     rtf = E.summarize(E.run_episodes(P.RunToFailure(), env, seeds))
-    assert rtf["mean_failures"] >= 1 and rtf["mean_replacements"] == 0
+    assert rtf["mean_failures"] >= 1
+    assert rtf["mean_replacements"] == 0
     often = E.summarize(E.run_episodes(P.PeriodicReplacement(5.0), env, seeds))
     assert often["mean_failures"] == 0  # every 5 h: initiation (scale 20 h) + growth outlast it
     assert often["mean_replacements"] >= 200 / 6 - 1
@@ -60,7 +61,8 @@ def test_feature_threshold_beats_run_to_failure(env):
 
 def test_periodic_inspection_replaces_after_a_find(env):
     res = E.summarize(E.run_episodes(P.PeriodicInspection(2.0, 0.0), env, range(5)))
-    assert res["mean_inspections"] > 50 and res["mean_replacements"] >= 1
+    assert res["mean_inspections"] > 50
+    assert res["mean_replacements"] >= 1
 
 
 def test_feature_inspection_confirms_before_replacing(env):
@@ -125,7 +127,8 @@ def test_registry_discovers_the_plugin_policies_and_refuses_bad_entries():
     names = R.names()
     for n in ("run_to_failure", "feature_threshold", "belief_state", "learned"):
         assert n in names
-    assert R.get("belief_state").kind == "reference" and R.get("learned").kind == "learned"
+    assert R.get("belief_state").kind == "reference"
+    assert R.get("learned").kind == "learned"
     assert R.get("feature_threshold").kind == "heuristic"
     with pytest.raises(ValueError, match="not one of"):
         R.get("no_such_policy")
@@ -153,9 +156,12 @@ def test_cli_does_not_import_baselines():
 
 def test_cli_parses_eval_and_train_with_defaults():
     args = build_parser().parse_args(["policy", "eval", "--episodes", "7"])
-    assert args.func is envcli._eval and args.episodes == 7 and args.out == "results/policies"
+    assert args.func is envcli._eval
+    assert args.episodes == 7
+    assert args.out == "results/policies"
     args = build_parser().parse_args(["policy", "train", "--timesteps", "10"])
-    assert args.func is envcli._train and args.algo == "PPO"
+    assert args.func is envcli._train
+    assert args.algo == "PPO"
 
 
 def test_cli_rejects_bad_counts_and_unknown_policies(capsys):
@@ -176,11 +182,14 @@ def test_cli_eval_end_to_end_resumes_and_writes_the_table(tmp_path, cache):
             "--docs", str(tmp_path / "docs")]
     assert main(argv) == 0
     table = (out / "table.md").read_text()
-    assert "| belief_state | reference |" in table and "belief_state | periodic_replacement (heuristic)" in table
-    assert "Bank bias" in table and (tmp_path / "docs" / "table.md").read_text() == table
+    assert "| belief_state | reference |" in table
+    assert "belief_state | periodic_replacement (heuristic)" in table
+    assert "Bank bias" in table
+    assert (tmp_path / "docs" / "table.md").read_text() == table
     assert (out / "policies.png").stat().st_size > 1000
     rec = json.loads((out / "belief_state.json").read_text())
-    assert rec["seeds"] == [E.EVAL_SEED0, E.EVAL_SEED0 + 5] and len(rec["cost_per_hour_episodes"]) == 6
+    assert rec["seeds"] == [E.EVAL_SEED0, E.EVAL_SEED0 + 5]
+    assert len(rec["cost_per_hour_episodes"]) == 6
     assert rec["env"]["bank_seed"] == E.EVALUATION_BANK_SEED
     own = json.loads((out / f"belief_state@bank{E.TUNING_BANK_SEED}.json").read_text())
     assert own["env"]["bank_seed"] == E.TUNING_BANK_SEED
@@ -233,7 +242,8 @@ def test_belief_state_needs_likelihoods_and_tracks_the_crack(cache):
             if env._crack.depth > 1.4e-3 and m.sum() > 0:
                 errors.append(abs((m * pol._a).sum() / m.sum() - env._crack.depth) / env._crack.depth)
             obs, _, _, done, info = env.step(KEEP)
-    assert len(errors) > 10 and np.median(errors) < 0.15
+    assert len(errors) > 10
+    assert np.median(errors) < 0.15
 
 
 def test_belief_state_beats_run_to_failure(env, env_other_bank):
@@ -241,7 +251,8 @@ def test_belief_state_beats_run_to_failure(env, env_other_bank):
     rtf = E.run_episodes(P.RunToFailure(), env, seeds)
     bs = E.run_episodes(B.BeliefState(0.3, lookahead=10).fit(env_other_bank), env, seeds)
     d = E.paired_difference(bs, rtf)
-    assert d["mean"] < 0 and d["z"] < -2
+    assert d["mean"] < 0
+    assert d["z"] < -2
 
 
 # ------------------------------------------------------------------------------------ learned policy (CI)

@@ -66,11 +66,13 @@ def test_changed_params_are_recomputed_and_equal_params_reused(fake, tmp_path):
     mtime = pa.stat().st_mtime_ns
     b = runner.run_one(task, ds, feats, ModelEntry(name="noisy", params={"noise": 3.0}, **{"import": NOISY}), 0,
                        tmp_path)
-    assert b["key"] != a["key"] and b["scores"]["auroc"] < a["scores"]["auroc"] - 0.05  # recomputed, not reused
+    assert b["key"] != a["key"]
+    assert b["scores"]["auroc"] < a["scores"]["auroc"] - 0.05  # recomputed, not reused
     assert len(list((tmp_path / "detect" / "noisy").glob("*.json"))) == 2  # the old record is left untouched
     again = runner.run_one(task, ds, feats, ModelEntry(name="noisy", params={"noise": 0.0}, **{"import": NOISY}), 0,
                            tmp_path)
-    assert again["key"] == a["key"] and pa.stat().st_mtime_ns == mtime
+    assert again["key"] == a["key"]
+    assert pa.stat().st_mtime_ns == mtime
     # other things that determine a record: the grid, the dataset content, the seed
     g = runner.run_one(task, ds, feats, ModelEntry(name="noisy", param_grid={"noise": [0.0, 3.0]}, **{"import": NOISY}),
                        0, tmp_path)
@@ -91,7 +93,8 @@ def test_an_edited_record_is_recomputed_not_reused(fake, tmp_path):
     doc["test"]["score"][0] += 1000.0  # a flipped score: same key, wrong content
     path.write_text(json.dumps(doc))
     again = runner.run_one(tasks.get("detect"), ds, feats, entry, 0, tmp_path)
-    assert again["test"]["score"][0] == rec["test"]["score"][0] and runner.is_sealed(json.loads(path.read_text()))
+    assert again["test"]["score"][0] == rec["test"]["score"][0]
+    assert runner.is_sealed(json.loads(path.read_text()))
     path.write_text(path.read_text()[:100])  # truncated
     assert runner.run_one(tasks.get("detect"), ds, feats, entry, 0, tmp_path)["test"] == rec["test"]
 
@@ -160,10 +163,13 @@ def test_leaderboard_renders_the_manifest_only_and_says_so(tmp_path, capsys, dat
     assert main(["run", str(cfg_b), "--workers", "1"]) == 0
     out = capsys.readouterr().out
     # one seed: no "mean over 2 seeds"; the records of config a are not mixed in, and the output says so
-    assert "1 of 5 repetitions, seeds 0;" in out and "random" not in out.split("note:")[0] + out.split("==")[1]
-    assert "note: 2 result record(s)" in out and "other configs" in out
+    assert "1 of 5 repetitions, seeds 0;" in out
+    assert "random" not in out.split("note:")[0] + out.split("==")[1]
+    assert "note: 2 result record(s)" in out
+    assert "other configs" in out
     records, manifest = runner.load_results(tmp_path / "res")
-    assert [r["model"] for r in records] == ["threshold:residual_kurtosis"] and manifest["benchmark"] == "b"
+    assert [r["model"] for r in records] == ["threshold:residual_kurtosis"]
+    assert manifest["benchmark"] == "b"
     (tmp_path / "res" / "detect" / "junk").mkdir()
     (tmp_path / "res" / "detect" / "junk" / "seed0-zzz.json").write_text("{not json")  # an odd file: counted
     assert main(["leaderboard", str(tmp_path / "res"), "--out", str(tmp_path / "lb")]) == 0
@@ -175,7 +181,8 @@ def test_leaderboard_renders_the_manifest_only_and_says_so(tmp_path, capsys, dat
     listed.write_text(json.dumps(doc))
     assert main(["leaderboard", str(tmp_path / "res")]) == 2
     err = capsys.readouterr().err
-    assert listed.name in err and "changed after the run" in err
+    assert listed.name in err
+    assert "changed after the run" in err
     # no manifest: a clear error, not a crash
     (tmp_path / "res" / "manifest.json").unlink()
     assert main(["leaderboard", str(tmp_path / "res")]) == 2
@@ -200,7 +207,8 @@ def test_an_import_that_is_not_an_estimator_class_is_refused_without_calling_it(
     with pytest.raises(ValueError, match="os:system.*refused without calling it"):
         load_config(cfg)
     assert main(["run", str(cfg)]) == 2
-    assert not marker.exists() and not (tmp_path / "res").exists()
+    assert not marker.exists()
+    assert not (tmp_path / "res").exists()
     for path, why in (("collections:OrderedDict", "without a fit method"), ("os.path:join", "not an estimator"),
                       ("os", "must look like"), ("no_such_module_xyz:Thing", "cannot be imported")):
         with pytest.raises(ValueError, match=why):
@@ -222,14 +230,16 @@ def test_labels_that_are_not_plain_names_are_refused(tmp_path, label):
         load_config(cfg)
     with pytest.raises(ValueError, match="not a plain name"):
         ModelEntry(name="random", label=label)
-    assert not (tmp_path / "res").exists() and not (tmp_path / "outside").exists()
+    assert not (tmp_path / "res").exists()
+    assert not (tmp_path / "outside").exists()
 
 
 def test_plain_labels_and_names_stay_inside_the_results_folder(fake, tmp_path):
     ds, feats = fake
     rec = runner.run_one(tasks.get("detect"), ds, feats, ModelEntry(name="threshold:f", label="rms-v2.1"), 0,
                          tmp_path / "res")
-    assert rec and [p.parent.name for p in (tmp_path / "res").rglob("*.json")] == ["rms-v2.1"]
+    assert rec
+    assert [p.parent.name for p in (tmp_path / "res").rglob("*.json")] == ["rms-v2.1"]
     with pytest.raises(ValueError, match="plain name"):
         registry.resolve("threshold:../../etc")
 
@@ -253,8 +263,11 @@ def test_a_model_that_raises_is_named_with_task_seed_and_fold(fake, tmp_path, ca
                   root=data_root)
     assert main(["run", str(cfg), "--workers", "1"]) == 1
     err = [line for line in capsys.readouterr().err.splitlines() if "Traceback" in line or "error" in line]
-    assert len(err) == 1 and "model 'boom' on task 'detect'" in err[0] and "fold 0" in err[0]
-    assert not list((tmp_path / "res").rglob("seed*.json")) and not (tmp_path / "res" / "manifest.json").exists()
+    assert len(err) == 1
+    assert "model 'boom' on task 'detect'" in err[0]
+    assert "fold 0" in err[0]
+    assert not list((tmp_path / "res").rglob("seed*.json"))
+    assert not (tmp_path / "res" / "manifest.json").exists()
 
 
 def test_unknown_and_unsuitable_models_are_named():
@@ -274,7 +287,9 @@ def test_parallel_jobs_write_the_same_records_as_one_process(tmp_path, data_root
                  "--jobs", "2"]) == 0
     r1, m1 = runner.load_results(one / "res")
     r2, m2 = runner.load_results(two / "res")
-    assert [r["key"] for r in r1] == [r["key"] for r in r2] and len(r1) == 3
+    assert [r["key"] for r in r1] == [r["key"] for r in r2]
+    assert len(r1) == 3
     for a, b in zip(r1, r2, strict=True):
-        assert a["test"] == b["test"] and a["folds"][0]["thresholds"] == b["folds"][0]["thresholds"]
+        assert a["test"] == b["test"]
+        assert a["folds"][0]["thresholds"] == b["folds"][0]["thresholds"]
     assert m2["computed"] == 3

@@ -137,7 +137,9 @@ def test_damage_is_detected_named_and_repaired(fault, copy, pristine):
     with pytest.raises(D.DatasetIntegrityError) as err:
         D.Dataset.open(copy)
     msg = str(err.value)
-    assert where in msg and what in msg and f"gearbench dataset build {copy}" in msg
+    assert where in msg
+    assert what in msg
+    assert f"gearbench dataset build {copy}" in msg
     assert D.verify(copy).bad_shards == sorted(rebuilt)
     D.build(pristine["spec"], copy.parent, workers=1, progress=False)
     _assert_repaired(copy, pristine, rebuilt, before)
@@ -149,8 +151,10 @@ def test_cli_verify_names_each_bad_shard_and_build_repairs_them(copy, pristine, 
     _chunk(copy, 2).unlink()
     assert main(["dataset", "verify", str(copy)]) == 1
     out = capsys.readouterr().out
-    assert "shard 00000: signals.zarr/c.0.0 changed" in out and "shard 00002: signals.zarr/c.0.0 is missing" in out
-    assert "shard 00001" not in out and f"repair: gearbench dataset build {copy}" in out
+    assert "shard 00000: signals.zarr/c.0.0 changed" in out
+    assert "shard 00002: signals.zarr/c.0.0 is missing" in out
+    assert "shard 00001" not in out
+    assert f"repair: gearbench dataset build {copy}" in out
     assert main(["dataset", "build", str(copy), "--workers", "1"]) == 0
     assert "verified" in capsys.readouterr().out
     _assert_repaired(copy, pristine, {0, 2}, before)
@@ -220,14 +224,18 @@ def test_the_verification_record_rehashes_any_file_touched_since(copy):
     """After a full check, open() hashes nothing unchanged; a file whose bytes and mtime are the same
     but which was touched (its ctime moved) is hashed again."""
     full = D.verify(copy, full=True)
-    assert full.ok and full.bytes_hashed == full.bytes_total > 0
+    assert full.ok
+    assert full.bytes_hashed == full.bytes_total > 0
     again = D.verify(copy)
-    assert again.ok and again.bytes_hashed == 0 and again.files == full.files
+    assert again.ok
+    assert again.bytes_hashed == 0
+    assert again.files == full.files
     chunk = _chunk(copy, 0)
     st = chunk.stat()
     os.utime(chunk, ns=(st.st_atime_ns, st.st_mtime_ns))  # same bytes, same mtime, new ctime
     third = D.verify(copy)
-    assert third.ok and third.bytes_hashed == st.st_size
+    assert third.ok
+    assert third.bytes_hashed == st.st_size
 
 
 def test_a_forged_verification_record_cannot_change_a_score(copy, pristine):
@@ -316,7 +324,8 @@ def test_a_pickled_arrow_extension_type_in_a_table_does_not_run(copy, tmp_path):
     pq.write_table(table.cast(schema), copy / "recordings.parquet")
     _reseal(copy, 0)
     ds = D.Dataset.open(copy)
-    assert not marker.exists() and len(ds.meta) == 6
+    assert not marker.exists()
+    assert len(ds.meta) == 6
 
 
 # -- sizes -------------------------------------------------------------------------------------------
@@ -387,7 +396,8 @@ def test_sigkill_of_a_build_with_two_workers_leaves_no_orphans(tmp_path, pristin
             break
         time.sleep(0.05)
     time.sleep(1.0)  # let them get into their work
-    assert proc.poll() is None and len(workers) == 2, "the build ended before it could be killed"
+    assert proc.poll() is None, "the build ended before it could be killed"
+    assert len(workers) == 2, "the build ended before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     deadline = time.monotonic() + 20
@@ -430,10 +440,13 @@ def test_only_stale_temporaries_are_cleaned_at_the_next_build(copy, pristine):
         cm = atomic_path(sys.argv[1]); tmp = cm.__enter__(); tmp.write_text("half"); print(tmp); os._exit(0)
         """), str(copy / "recordings.parquet")], env=ENV, capture_output=True, text=True, check=True).stdout.strip()
     live = temporary_dir(shards, "00002")  # this process is alive: its temporary stays
-    assert dead.exists() and Path(dead_file).exists()
+    assert dead.exists()
+    assert Path(dead_file).exists()
     (copy / "manifest.json").unlink()
     D.build(pristine["spec"], copy.parent, workers=1, progress=False)
-    assert not dead.exists() and not Path(dead_file).exists() and live.exists()
+    assert not dead.exists()
+    assert not Path(dead_file).exists()
+    assert live.exists()
     assert (copy / "manifest.json").read_bytes() == pristine["manifest"]
     live.rmdir()
 
@@ -488,7 +501,8 @@ def test_concurrent_writers_of_the_same_shard_all_succeed(pristine, tmp_path):
     found = []
     while not errors.empty():
         found.append(errors.get())
-    assert [p.exitcode for p in procs] == [0] * n and not found, found[:5]
+    assert [p.exitcode for p in procs] == [0] * n, found[:5]
+    assert not found, found[:5]
     index = (pristine["folder"] / "shards/00000/shard.json").read_bytes()
     for k in range(rounds):
         d = tmp_path / f"r{k}" / "shards"
@@ -559,9 +573,15 @@ def test_read_only_folders(copy, pristine, tmp_path, writable_again):
     (new, verify_ok, build_ok, repair) = _cli_read_only(
         ["dataset", "build", str(spec), "--root", str(ro_root)], ["dataset", "verify", str(good)],
         ["dataset", "build", str(good)], ["dataset", "build", str(bad)])
-    assert new[0] == 2 and len(new[1]) == 1 and str(ro_root) in new[1][0] and "read-only" in new[1][0]
-    assert verify_ok == [0, []] and build_ok[0] == 0  # a sound read-only dataset is usable
-    assert repair[0] == 2 and str(bad) in repair[1][-1] and "read-only" in repair[1][-1]
+    assert new[0] == 2
+    assert len(new[1]) == 1
+    assert str(ro_root) in new[1][0]
+    assert "read-only" in new[1][0]
+    assert verify_ok == [0, []]
+    assert build_ok[0] == 0  # a sound read-only dataset is usable
+    assert repair[0] == 2
+    assert str(bad) in repair[1][-1]
+    assert "read-only" in repair[1][-1]
     assert "Traceback" not in json.dumps([new, repair])
     assert D.verify(bad, full=True).bad_shards == [1]  # refused, not half-repaired
 
@@ -569,11 +589,15 @@ def test_read_only_folders(copy, pristine, tmp_path, writable_again):
 def test_missing_spec_and_a_folder_given_as_a_spec(tmp_path, capsys):
     assert main(["dataset", "build", str(tmp_path / "missing.toml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "missing.toml" in err[0] and "does not exist" in err[0]
+    assert len(err) == 1
+    assert "missing.toml" in err[0]
+    assert "does not exist" in err[0]
     (tmp_path / "plain").mkdir()
     for action in ("build", "verify"):
         assert main(["dataset", action, str(tmp_path / "plain")]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "plain" in err[0] and "not a dataset folder" in err[0]
+        assert len(err) == 1
+        assert "plain" in err[0]
+        assert "not a dataset folder" in err[0]
     assert main(["dataset", "verify", str(_spec_toml(tmp_path / "spec.toml")), "--root", str(tmp_path)]) == 2
     assert "no dataset at" in capsys.readouterr().err

@@ -84,7 +84,8 @@ def test_crafted_sb3_zip_runs_nothing_through_the_cli(tmp_path, env_config):
     _crafted_sb3_zip(model, marker)
     rc = main(["policy", "eval", "--model", str(model), "--policies", "learned", "--env-config", str(env_config),
                "--out", str(tmp_path / "out"), "--episodes", "2", "--no-progress"])
-    assert rc == 2 and not marker.exists()
+    assert rc == 2
+    assert not marker.exists()
     assert not (tmp_path / "out").exists()  # refused before any work
 
 
@@ -291,9 +292,11 @@ def test_missing_optional_dependency_is_reported_before_long_work(tmp_path, acti
             f"from gearbench.cli import main; sys.exit(main({argv!r}))")
     p = _run(code, tmp_path)
     assert p.returncode == 2, p.stderr
-    assert 'pip install "gearbench[rl]"' in p.stderr and "stable_baselines3" in p.stderr
+    assert 'pip install "gearbench[rl]"' in p.stderr
+    assert "stable_baselines3" in p.stderr
     assert "Traceback" not in p.stderr
-    assert not (tmp_path / "bank").exists() and not (tmp_path / "out").exists()
+    assert not (tmp_path / "bank").exists()
+    assert not (tmp_path / "out").exists()
 
 
 def test_sigkill_during_eval_then_resume_keeps_finished_records(tmp_path, cache):

@@ -190,7 +190,8 @@ def test_wavelet_packet_energies_against_pywavelets_tree():
     for band in range(8):       # centre of band k of level 3: (k + 0.5)/16 cycles per sample
         tone = np.cos(2 * np.pi * (band + 0.5) / 16 * t)
         rel = S.wavelet_packet_energies(tone, "db8", 3)
-        assert np.argmax(rel) == band and rel[band] > 0.5      # non-ideal filters: achieved >= 0.78
+        assert np.argmax(rel) == band
+        assert rel[band] > 0.5  # non-ideal filters: achieved >= 0.78
     est = F.get("wavelet_packets", **SYNC)
     X = gear_records(2)
     r = np.array([oracle_residual(oracle_tsa(v)) for v in X])
@@ -258,10 +259,12 @@ def test_spectral_kurtosis_known_values():
     rng = np.random.default_rng(0)
     noise = rng.standard_normal((8, 2**16))
     kg = S.kurtogram(noise, fs, 3)
-    assert abs(np.nanmean(kg.kurtosis)) < 0.05 and np.nanmax(np.abs(kg.kurtosis)) < 0.3
+    assert abs(np.nanmean(kg.kurtosis)) < 0.05
+    assert np.nanmax(np.abs(kg.kurtosis)) < 0.3
     f, sk = S.spectral_kurtosis(noise, fs, 256)
     inner = sk[:, 5:-5]
-    assert abs(np.mean(inner)) < 0.05 and np.max(np.abs(inner)) < 0.5
+    assert abs(np.mean(inner)) < 0.05
+    assert np.max(np.abs(inner)) < 0.5
     t = np.arange(2**14) / fs
     tone = np.cos(2 * np.pi * (fs / 256 * 40) * t + 0.3)
     _, sk_tone = S.spectral_kurtosis(tone, fs, 256)
@@ -294,7 +297,8 @@ def test_kurtogram_features_find_the_resonance_of_the_cracked_tooth():
     kh = dict(zip(kf.get_feature_names_out(), kf.transform(healthy).T, strict=True))
     lo, hi = kc["sk_centre_hz"] - kc["sk_bandwidth_hz"] / 2, kc["sk_centre_hz"] + kc["sk_bandwidth_hz"] / 2
     assert np.all((lo <= 9000) & (hi > 9000))
-    assert np.all(kc["sk_max"] > 10) and np.all(kh["sk_max"] < 1)
+    assert np.all(kc["sk_max"] > 10)
+    assert np.all(kh["sk_max"] < 1)
     es = F.get("envelope_spectrum", fs=FS, shaft_frequency=FR).fit(cracked)
     assert np.all(es.transform(cracked)[:, 0] > 10 * es.transform(healthy)[:, 0])
 
@@ -357,7 +361,9 @@ def test_bad_records_give_flagged_nan_rows_and_no_division_warning():
         assert np.all(np.isnan(out[[1, 2, 4]]))
         assert np.all(np.isfinite(out[[0, 3]]))
         if name in ("standard", "diagnostic"):
-            assert "record 5: " in text and "not finite" in text and np.isnan(out[5]).any()
+            assert "record 5: " in text
+            assert "not finite" in text
+            assert np.isnan(out[5]).any()
     assert F.check_records(X[:1]) == {}
     with pytest.raises(ValueError, match="no usable record"), pytest.warns(F.FeatureWarning):
         F.get("na4", **SYNC).fit(X[1:3])

@@ -17,8 +17,10 @@ def test_contact_segments_set_a():
     assert seg.n_blocks == 50
     e = seg.sample_edges(SPR)
     lengths = np.diff(e)
-    assert set(lengths[0::2]) == {126} and set(lengths[1::2]) == {74}   # 0.63 ms / 0.37 ms at 200 kHz
-    assert e[0] == 0 and e[-1] == SPR
+    assert set(lengths[0::2]) == {126}
+    assert set(lengths[1::2]) == {74}  # 0.63 ms / 0.37 ms at 200 kHz
+    assert e[0] == 0
+    assert e[-1] == SPR
     assert seg.kind[:2] == ("double", "single")
     assert list(np.flatnonzero(seg.cracked)) == [0, 1, 2]                # tooth 0 in contact on [0, CR/Z)
     np.testing.assert_allclose(seg.edges[1], 0.63 / 25)
@@ -80,7 +82,8 @@ def test_resolution_matrix_pencil_resolves():
     np.testing.assert_allclose(a, [1.0, 1.0], atol=1e-6)
     damped = np.exp(-2000 * np.arange(74) / FS) * tone(8050.0)
     f, a, alpha = matrix_pencil(damped, FS, 1)
-    assert f[0] == pytest.approx(8050.0, abs=1e-3) and alpha[0] == pytest.approx(2000.0, rel=1e-6)
+    assert f[0] == pytest.approx(8050.0, abs=1e-3)
+    assert alpha[0] == pytest.approx(2000.0, rel=1e-6)
     assert _one_block(pair, "pencil", rank=2, n_components=2) == pytest.approx(9000.0, abs=1e-3)
 
 

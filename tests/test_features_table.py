@@ -77,7 +77,8 @@ def test_feature_table_cache_is_keyed_and_checked(ds, caplog):
     assert path.name == f"features-{cache.key_hash(featurize.table_key(ds))[:16]}.parquet"
     mtime = path.stat().st_mtime_ns
     again = featurize.featurize(ds, progress=False)
-    assert path.stat().st_mtime_ns == mtime and again.equals(table)          # reused, not recomputed
+    assert path.stat().st_mtime_ns == mtime
+    assert again.equals(table)  # reused, not recomputed
 
     # one flipped byte anywhere (150 places over the file): detected, or nothing read changes
     good = path.read_bytes()
@@ -101,8 +102,10 @@ def test_feature_table_cache_is_keyed_and_checked(ds, caplog):
     path.write_bytes(bytes(raw))
     with caplog.at_level(logging.WARNING, logger="gearbench.bench.cache"):
         rebuilt = featurize.featurize(ds, progress=False)
-    assert "rebuilding" in caplog.text and ("corrupt" in caplog.text or "cannot be read" in caplog.text)
-    assert rebuilt.equals(table) and path.read_bytes() == good
+    assert "rebuilding" in caplog.text
+    assert "corrupt" in caplog.text or "cannot be read" in caplog.text
+    assert rebuilt.equals(table)
+    assert path.read_bytes() == good
     caplog.clear()
 
     # truncated file: detected, rebuilt
@@ -147,13 +150,15 @@ def test_params_and_versions_key_the_table(ds, monkeypatch):
 
 def test_tsa_residual_cache_is_keyed_and_checked(ds, caplog):
     a = tsa_matrix(ds, 256)
-    assert a.shape == (24, 256) and a.dtype == np.float32
+    assert a.shape == (24, 256)
+    assert a.dtype == np.float32
     (path,) = _files(ds, "tsa_residual")
     mtime = path.stat().st_mtime_ns
     np.testing.assert_array_equal(tsa_matrix(ds, 256), a)
     assert path.stat().st_mtime_ns == mtime
     b = tsa_matrix(ds, 128)                                       # other parameters: another file
-    assert b.shape == (24, 128) and len(_files(ds, "tsa_residual")) == 2
+    assert b.shape == (24, 128)
+    assert len(_files(ds, "tsa_residual")) == 2
     raw = bytearray(path.read_bytes())
     raw[len(raw) // 2] ^= 0x01
     path.write_bytes(bytes(raw))
@@ -189,8 +194,10 @@ def test_feature_table_refuses_non_finite_recordings(ds):
     msg = str(exc.value)
     r3, r17 = int(bad["recording"].iloc[0]), int(bad["recording"].iloc[1])
     assert "2 recording(s) give non-finite features" in msg
-    assert f"recording {r3} (unit {int(bad['unit'].iloc[0])}" in msg and "constant record (every sample 0.25" in msg
-    assert f"recording {r17} " in msg and "1 non-finite sample(s) (first nan at sample 11)" in msg
+    assert f"recording {r3} (unit {int(bad['unit'].iloc[0])}" in msg
+    assert "constant record (every sample 0.25" in msg
+    assert f"recording {r17} " in msg
+    assert "1 non-finite sample(s) (first nan at sample 11)" in msg
     assert "gearbench dataset" in msg
     assert _files(ds, "features") == []
     with pytest.raises(ValueError, match=f"non-finite synchronous residuals.*recording {r3} "):

@@ -51,7 +51,8 @@ def test_contacts_follow_teeth_and_pairs_alternate():
     assert np.mean(n_pairs == 2) == pytest.approx(pair.contact_ratio - 1, abs=2 / 200)
     # tooth 0 is in contact for CR mesh cycles, starting at angle 0
     in0 = np.any(active & (tooth == 0), axis=1)
-    assert in0[0] and np.mean(in0) == pytest.approx(pair.contact_ratio / 25, abs=2 / n)
+    assert in0[0]
+    assert np.mean(in0) == pytest.approx(pair.contact_ratio / 25, abs=2 / n)
 
 
 def test_driver_reverses_the_path():

@@ -182,7 +182,8 @@ def test_order_domain_signals():
     assert spec[:, 3].min() > 1e-3                   # order 1.5 kept
     r = S.residual_signal(x, Z, n_revs=2)
     sr = np.abs(np.fft.rfft(r, axis=1))
-    assert sr[:, 50].max() < 1e-9 and sr[:, 52].min() > 1e-3   # sidebands kept in the NA4 residual
+    assert sr[:, 50].max() < 1e-9
+    assert sr[:, 52].min() > 1e-3  # sidebands kept in the NA4 residual
 
 
 def test_subtract_reference_alignment():

@@ -107,7 +107,8 @@ def test_trochoid_beam_follows_the_generated_fillet():
     beam = ToothBeam.of(SYS_A.pinion, "trochoid")
     h, u, _ = SYS_A.pinion.fillet_points(301)
     np.testing.assert_allclose(beam.half_thickness(u[1:-1]), h[1:-1], rtol=1e-6)
-    assert beam.u_fix == pytest.approx(u[0]) and beam.h_fix == pytest.approx(h[0])
+    assert beam.u_fix == pytest.approx(u[0])
+    assert beam.h_fix == pytest.approx(h[0])
     hb = ToothBeam.of(SYS_A.pinion, "trochoid", "base")
     assert math.hypot(hb.h_crack, hb.u_crack) == pytest.approx(SYS_A.pinion.base_radius, rel=1e-6)
 
@@ -127,7 +128,8 @@ def test_crack_starting_above_the_fixed_end_leaves_the_sections_below_whole():
     k_root = tooth_terms(ToothBeam.of(SYS_A.pinion, "parallel", "root"), a1, crack, 1, E, G, 1)["tooth"]
     k_base = tooth_terms(ToothBeam.of(SYS_A.pinion, "parallel", "base"), a1, crack, 1, E, G, 1)["tooth"]
     k0 = tooth_terms(ToothBeam.of(SYS_A.pinion, "parallel"), a1, [None], 1, E, G, 1)["tooth"]
-    assert np.all(k_root < k_base) and np.all(k_base < k0)
+    assert np.all(k_root < k_base)
+    assert np.all(k_base < k0)
 
 
 @pytest.mark.parametrize("scenario", ["uniform", "parabolic_depth", "depth_and_length", "parabolic_length"])
@@ -174,7 +176,8 @@ def test_methods_of_paper3(paper2):
     w = paper2["m1"].cracked_window()
     k1, k2, k3 = (paper2[f"m{i}"].km[:, w] for i in (1, 2, 3))
     for c in (1, 2, 3):
-        assert np.all(k2[c] >= k1[c] - 1e-6 * k1[c]) and np.all(k2[c] >= k3[c] - 1e-6 * k3[c])
+        assert np.all(k2[c] >= k1[c] - 1e-6 * k1[c])
+        assert np.all(k2[c] >= k3[c] - 1e-6 * k3[c])
     assert np.max(k2[3] / k1[3]) > 1.01
 
 
@@ -204,7 +207,8 @@ def test_bad_input_to_mesh_stiffness():
 def test_set_b_and_root_models_give_finite_km():
     for sys_ in (gb.presets.get("B"), SYS_A.with_(root_model="base"), SYS_A.with_(root_model="parallel")):
         m = gb.mesh_stiffness(sys_, Crack(depth=0.5e-3), points_per_mesh=20)
-        assert np.all(np.isfinite(m.km)) and np.all(m.km > 1e7)
+        assert np.all(np.isfinite(m.km))
+        assert np.all(m.km > 1e7)
     m = gb.mesh_stiffness(SYS_A, None, points_per_mesh=20, driver="gear")
     assert np.all(np.isfinite(m.km))
     assert replace(SYS_A.pair, driver="gear").driver == "gear"

@@ -56,7 +56,7 @@ def simulated_feature_grid(depths_mm, speed_rpm: float, load_nm: float, *, featu
     settings = gb.SimulationSettings(model=model, revolutions=revolutions + 1, drop_revolutions=1,
                                      fs=fs, points_per_mesh=50, n_slices=10)
     recs = gb.simulate(system, cracks, settings)
-    spr = int(round(fs * 60 / speed_rpm))
+    spr = round(float(fs * 60 / speed_rpm))
     rng = np.random.default_rng([random_state, int(speed_rpm), int(load_nm * 1000)])
     x = np.stack([add_noise(r.yp[: revolutions * spr], snr_db, rng) for r in recs for _ in range(draws)])
     fe = StandardFeatures(fs=fs, shaft_frequency=speed_rpm / 60.0, n_teeth=system.pinion.n_teeth)

@@ -71,7 +71,7 @@ def indicators(unit, settings) -> np.ndarray:
     ms = with_tooth_factors(gb.mesh_stiffness(system, cracks, points_per_mesh=settings.points_per_mesh,
                                               n_slices=settings.n_slices), factors)
     recs = simulate(system, cracks, settings, stiffness=ms)
-    revs = int(round(settings.revolutions - settings.drop_revolutions))
+    revs = round(float(settings.revolutions - settings.drop_revolutions))
     out = []
     for r in recs:
         res = residual_signal(r.yp, system.pinion.n_teeth, n_revs=revs)

@@ -223,7 +223,7 @@ class DatasetSpec(BaseModel):
         return len(self.shards()) * self.records_per_shard
 
     def samples_per_revolution(self, speed_rpm: float) -> int:
-        return int(round(self.fs * 60.0 / speed_rpm))
+        return round(float(self.fs * 60.0 / speed_rpm))
 
 
 def load_spec(path) -> DatasetSpec:

@@ -290,7 +290,7 @@ class GearPair:
     @property
     def max_pairs(self) -> int:
         """Largest number of tooth pairs in contact at once, ceil(CR)."""
-        return int(math.ceil(self.contact_ratio - 1e-12))
+        return math.ceil(self.contact_ratio - 1e-12)
 
     def radii_at(self, s):
         """Contact radii (r_pinion, r_gear) of a contact point at LOA coordinate s (m)."""

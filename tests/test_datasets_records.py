@@ -76,7 +76,7 @@ def test_km_from_the_stored_crack_matches_the_simulated_one(shard):
     recs = simulate(system, stored, SPEC.simulation_settings(), stiffness=again)
     spr = SPEC.samples_per_revolution(3000.0)
     for k, (rec, r) in enumerate(zip(recs, meta.itertuples(), strict=True)):
-        offset = int(round((r.start_angle - rec.angle[0]) / (2 * math.pi) * spr))
+        offset = round(float((r.start_angle - rec.angle[0]) / (2 * math.pi) * spr))
         clean = rec.yp[offset:offset + SPEC.revolutions * spr]
         ac = np.linalg.norm(clean - clean.mean())
         assert np.linalg.norm(signals[k] - clean) / ac < 1e-3, k

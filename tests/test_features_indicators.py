@@ -210,7 +210,7 @@ def test_squared_envelope_spectrum_of_an_am_tone():
     x = (1 + m * np.cos(2 * np.pi * fm * t)) * np.cos(2 * np.pi * fc * t + 0.2) + 0.5 * np.cos(2 * np.pi * 15e3 * t)
     f, ses = S.squared_envelope_spectrum(x, fs, (4000.0, 8000.0))
     for freq, want in ((0.0, 1 + m * m / 2), (fm, 2 * m), (2 * fm, m * m / 2), (3 * fm, 0.0)):
-        assert ses[int(round(freq * n / fs))] == pytest.approx(want, abs=1e-12)
+        assert ses[round(float(freq * n / fs))] == pytest.approx(want, abs=1e-12)
     k = np.abs(np.fft.fftfreq(n, 1 / fs))
     bp = np.real(np.fft.ifft(np.where((k >= 4000) & (k < 8000), np.fft.fft(x), 0)))
     np.testing.assert_allclose(S.band_analytic(x, fs, (4000.0, 8000.0)), scipy.signal.hilbert(bp), atol=1e-12)

@@ -138,7 +138,7 @@ def test_tsa_bad_input():
 
 def amp_at(x, f, fs=FS):
     n = x.shape[-1]
-    return 2 * np.abs(np.fft.rfft(x)[int(round(f * n / fs))]) / n
+    return 2 * np.abs(np.fft.rfft(x)[round(float(f * n / fs))]) / n
 
 
 def test_comb_filter_fft_removes_mesh_harmonics():

@@ -95,7 +95,7 @@ def reference(X: np.ndarray) -> np.ndarray:
         sb = []
         for h in range(1, H + 1):
             ks = list(range(-K, 0)) + list(range(1, K + 1))
-            bins = [int(round((h * Z * FR + k * FR) * n / FS)) for k in ks]
+            bins = [round(float((h * Z * FR + k * FR) * n / FS)) for k in ks]
             sb += [A[bins].max(), A[bins].sum()]
         m2 = np.mean((d - d.mean()) ** 2)
         row = (stats6(x) + stats6(s) + [fm0, scipy.stats.kurtosis(d, fisher=False),
@@ -119,7 +119,7 @@ def quick_like(n_records: int, speed_rpm: float, seed: int) -> tuple[np.ndarray,
     """Records like the quick benchmark's: mesh harmonics, a 10–12.6 kHz mode rung at every tooth
     entry (softer at the cracked tooth in half of the records), noise at 20 dB, random start angle."""
     rng = np.random.default_rng(seed)
-    spr = int(round(QFS * 60 / speed_rpm))
+    spr = round(float(QFS * 60 / speed_rpm))
     n = QREVS * spr
     start = rng.uniform(0, 2 * np.pi, n_records)
     theta = start[:, None] + 2 * np.pi * np.arange(n)[None, :] / spr
@@ -222,7 +222,7 @@ def main(argv=None):
     parts, total = [], {"v1": 0.0, "batched": 0.0, "grid": 0.0, "table": 0.0}
     diff, n_tab = 0.0, 0
     for k, speed in enumerate((2400.0, 3000.0)):
-        spr = int(round(QFS * 60 / speed))
+        spr = round(float(QFS * 60 / speed))
         x, start = quick_like(args.table_records, speed, seed=10 + k)
         stft_batched(x[:4], start[:4], QFS, spr)            # warm-up (numba kernel from cache)
         feature_rows(x[:4], start[:4], QFS, speed / 60, Z, CR)

@@ -69,7 +69,7 @@ def align_to_tachometer(x: np.ndarray, start_angle: float, samples_per_rev: int)
     revolution, so the seam joins smoothly up to noise.
     """
     frac = (start_angle / (2 * math.pi)) % 1.0
-    offset = int(round((1.0 - frac) * samples_per_rev)) % samples_per_rev
+    offset = round(float((1.0 - frac) * samples_per_rev)) % samples_per_rev
     n_rev = (x.size - offset) // samples_per_rev
     if n_rev >= 1:
         return x[offset:offset + n_rev * samples_per_rev]
@@ -141,7 +141,7 @@ def feature_rows(x: np.ndarray, start_angles, fs: float, shaft_frequency: float,
     from ..features import DiagnosticFeatures, StandardFeatures
     from ..features.demodulation import harmonic_label
 
-    spr = int(round(fs / shaft_frequency))
+    spr = round(float(fs / shaft_frequency))
     std = StandardFeatures(fs=fs, shaft_frequency=shaft_frequency, n_teeth=n_teeth,
                            **{k: tuple(v) if isinstance(v, list) else v for k, v in TABLE_PARAMS["standard"].items()})
     diag = DiagnosticFeatures(fs=fs, shaft_frequency=shaft_frequency, n_teeth=n_teeth, **TABLE_PARAMS["diagnostic"])

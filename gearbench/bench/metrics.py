@@ -82,7 +82,7 @@ def threshold_at_fpr(healthy_scores, fpr: float = 0.01) -> float:
     h = np.sort(_finite("healthy_scores", healthy_scores))
     if h.size == 0:
         raise ValueError("no healthy recordings to set the threshold")
-    k = int(math.floor(fpr * h.size))  # at most k healthy recordings may lie above
+    k = math.floor(fpr * h.size)  # at most k healthy recordings may lie above
     return float(h[h.size - 1 - k])
 
 

@@ -104,7 +104,7 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     ns = store_idx.shape[0]
     # segment of the lookup angle at t = 0 (right-continuous)
     psi = fb * y[ithp]
-    rev = int(math.floor(psi / two_pi))
+    rev = math.floor(psi / two_pi)
     a = psi - rev * two_pi
     seg = 0
     while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
@@ -124,14 +124,11 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 rem = big_t - t
                 if rem <= 1e-12 * dt:
                     break
-                nst = int(math.ceil(rem / h_nom - 1e-9))
+                nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                if fb == 0.0:
-                    t_ev = phi1 / omega
-                else:
-                    t_ev = t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -256,8 +253,7 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
 def integrate_batch_m6dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 6dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
-    """
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m6dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
@@ -326,7 +322,7 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     ns = store_idx.shape[0]
     # segment of the lookup angle at t = 0 (right-continuous)
     psi = fb * y[ithp]
-    rev = int(math.floor(psi / two_pi))
+    rev = math.floor(psi / two_pi)
     a = psi - rev * two_pi
     seg = 0
     while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
@@ -346,14 +342,11 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 rem = big_t - t
                 if rem <= 1e-12 * dt:
                     break
-                nst = int(math.ceil(rem / h_nom - 1e-9))
+                nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                if fb == 0.0:
-                    t_ev = phi1 / omega
-                else:
-                    t_ev = t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -478,8 +471,7 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
 def integrate_batch_m8dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 8dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
-    """
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m8dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
@@ -543,7 +535,7 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
     ns = store_idx.shape[0]
     # segment of the lookup angle at t = 0 (right-continuous)
     psi = fb * y[ithp]
-    rev = int(math.floor(psi / two_pi))
+    rev = math.floor(psi / two_pi)
     a = psi - rev * two_pi
     seg = 0
     while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
@@ -563,14 +555,11 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
                 rem = big_t - t
                 if rem <= 1e-12 * dt:
                     break
-                nst = int(math.ceil(rem / h_nom - 1e-9))
+                nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                if fb == 0.0:
-                    t_ev = phi1 / omega
-                else:
-                    t_ev = t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -695,8 +684,7 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
 def integrate_batch_m8_to_6dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 8to6dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
-    """
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m8_to_6dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
@@ -773,7 +761,7 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
     ns = store_idx.shape[0]
     # segment of the lookup angle at t = 0 (right-continuous)
     psi = fb * y[ithp]
-    rev = int(math.floor(psi / two_pi))
+    rev = math.floor(psi / two_pi)
     a = psi - rev * two_pi
     seg = 0
     while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
@@ -793,14 +781,11 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
                 rem = big_t - t
                 if rem <= 1e-12 * dt:
                     break
-                nst = int(math.ceil(rem / h_nom - 1e-9))
+                nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                if fb == 0.0:
-                    t_ev = phi1 / omega
-                else:
-                    t_ev = t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -925,8 +910,7 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
 def integrate_batch_m12dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
     """All cases of model 12dof in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
-    """
+    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case_m12dof(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,

@@ -58,7 +58,7 @@ B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 @nb.njit(**_OPTS)
 def lookup(coef, cell0, ncell, x, row):
     """Km, f0, f1, f2 into ``row`` at local coordinate x (cells) of the segment starting at cell ``cell0``."""
-    i = int(math.floor(x)) if x == x else 0
+    i = math.floor(x) if x == x else 0
     if i < 0:
         i = 0
     elif i >= ncell:
@@ -103,7 +103,7 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     ns = store_idx.shape[0]
     # segment of the lookup angle at t = 0 (right-continuous)
     psi = fb * y[ithp]
-    rev = int(math.floor(psi / two_pi))
+    rev = math.floor(psi / two_pi)
     a = psi - rev * two_pi
     seg = 0
     while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
@@ -123,14 +123,11 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 rem = big_t - t
                 if rem <= 1e-12 * dt:
                     break
-                nst = int(math.ceil(rem / h_nom - 1e-9))
+                nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                if fb == 0.0:
-                    t_ev = phi1 / omega
-                else:
-                    t_ev = t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:

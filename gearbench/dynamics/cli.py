@@ -57,11 +57,11 @@ def cmd_simulate(args) -> int:
           f"{prov['substeps']}, error estimate {prov['error_estimate']}; {prov['wall_time_s']:.2f} s")
     if args.out:
         from .._io import atomic_path
-        with atomic_path(args.out) as tmp:
-            with open(tmp, "wb") as fh:        # a file object: savez would append ".npz" to the temporary name
-                np.savez_compressed(
-                    fh, yp=np.stack([r.yp for r in shown]), healthy=healthy.yp, angle=shown[0].angle,
-                    fs=args.fs, cases=np.array(idx), provenance=json.dumps(prov, default=str))
+        # a file object: savez would append ".npz" to the temporary name
+        with atomic_path(args.out) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(
+                fh, yp=np.stack([r.yp for r in shown]), healthy=healthy.yp, angle=shown[0].angle,
+                fs=args.fs, cases=np.array(idx), provenance=json.dumps(prov, default=str))
         print(f"wrote {args.out}")
     if args.plot:
         from .plots import plot_records

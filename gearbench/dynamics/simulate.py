@@ -120,7 +120,7 @@ class Problem:
         segment that starts at each.
         """
         g = self.grid
-        n_rev = int(math.ceil(self.omega * t_end / (2 * math.pi))) + 1
+        n_rev = math.ceil(self.omega * t_end / (2 * math.pi)) + 1
         starts = g.breakpoints[:-1]
         ang = (starts[None, :] + 2 * math.pi * np.arange(n_rev)[:, None]).ravel()
         seg = np.tile(np.arange(g.n_segments), n_rev)
@@ -231,8 +231,8 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
                          f"{system.mesh_frequency:.6g} Hz, above the Nyquist frequency fs/2 = {fs / 2:.6g} Hz: "
                          f"the allowed range at fs = {fs:g} Hz is speed_p < {math.pi * fs / system.pinion.n_teeth:.6g} "
                          "rad/s (or raise fs)")
-    n_total = int(round(revolutions * fs / fp))
-    n_skip = int(round(drop * fs / fp))
+    n_total = round(float(revolutions * fs / fp))
+    n_skip = round(float(drop * fs / fp))
     _check_bytes(8.0 * len(cases) * (n_total - n_skip), f"{len(cases)} case(s) × {n_total - n_skip} samples "
                  "× 8 B", max_bytes)
     if n_total - n_skip < 2:
@@ -271,7 +271,7 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
         ds = max(abs(float(mdl.g @ qs)), 1e-6)
         bounds[c] = DIVERGENCE_FACTOR * (np.abs(qs) + np.where(rot, ds / rmin, ds))
     spr = fs / fp
-    spr_int = int(round(spr)) if abs(spr - round(spr)) <= 1e-9 * spr else 0
+    spr_int = round(float(spr)) if abs(spr - round(spr)) <= 1e-9 * spr else 0
     return Problem(model=mdl, mats=mdl.acceleration_form(), tabs=tabs, coef=coef, grid=ms.grid,
                    omega=system.speed_p, y0s=y0s, bounds=bounds, dt=1.0 / fs, n_total=n_total, n_skip=n_skip,
                    angle_feedback=st.angle_feedback, stiffness=ms, params=_codegen.pack(mdl), fmax=fmax,

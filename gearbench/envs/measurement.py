@@ -121,7 +121,7 @@ def clean_signals(system, cracks, settings: MeasurementSettings) -> np.ndarray:
 
     recs = simulate(system, list(cracks), settings.simulation(), parallel=len(cracks) > 1)
     x = np.stack([r.yp for r in recs])
-    spr = int(round(settings.fs * 2 * math.pi / system.speed_p))
+    spr = round(float(settings.fs * 2 * math.pi / system.speed_p))
     n = (x.shape[1] // spr) * spr  # whole revolutions only
     return x[:, :n]
 

@@ -77,7 +77,7 @@ def run_features(args) -> int:
         if fr is None:
             a = np.atleast_2d(angle)
             fr = float(np.mean((a[:, -1] - a[:, 0]) / ((a.shape[1] - 1) / fs)) / (2 * math.pi))
-        ppr = args.points_per_rev or int(round(fs / fr))
+        ppr = args.points_per_rev or round(float(fs / fr))
         x = angular_resample(yp, angle, ppr)
         x = x.reshape(x.shape[0], -1)
         fs_eff = ppr * fr

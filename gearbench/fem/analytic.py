@@ -23,7 +23,7 @@ from .mesh import SizeField, triangulate
 def _polygon(corners, h):
     pts = []
     for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=True):
-        n = max(1, int(math.ceil(np.linalg.norm(b - a) / h)))
+        n = max(1, math.ceil(np.linalg.norm(b - a) / h))
         pts.append(a + (b - a) * np.linspace(0, 1, n + 1)[:-1, None])
     return np.vstack(pts)
 

@@ -97,7 +97,7 @@ def gear_outline(gear: Gear, teeth=None, crack_start_radius: float | None = None
             pieces.append(Piece(f"t{kk}_{name}", _rotate(xy, psi)))
         j_next = signed[i + 1] if i + 1 < len(signed) else signed[0] - n
         a0, a1 = psi - theta_root, j_next * pitch + theta_root
-        m_arc = max(3, int(math.ceil((a0 - a1) / (2 * math.pi) * 1440)))
+        m_arc = max(3, math.ceil((a0 - a1) / (2 * math.pi) * 1440))
         ang = np.linspace(a0, a1, m_arc)
         pieces.append(Piece(f"root_{kk}", np.column_stack([rf * np.sin(ang), rf * np.cos(ang)])))
     return pieces

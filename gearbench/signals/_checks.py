@@ -47,7 +47,7 @@ def samples_per_rev(fs: float, shaft_frequency: float, *, tol: float = 1e-6) -> 
     fs = v.positive("fs", fs)
     fr = v.positive("shaft_frequency", shaft_frequency)
     r = fs / fr
-    n = int(round(r))
+    n = round(float(r))
     if n < 2 or abs(r - n) > tol * max(r, 1.0):
         raise ValueError(f"fs / shaft_frequency = {r!r} must be an integer >= 2 for synchronous "
                          "processing without a tachometer; resample to the angle domain first "

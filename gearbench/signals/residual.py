@@ -157,7 +157,7 @@ def comb_filter(x, fs: float, f0: float, *, bandwidth: float = 0.0, method: str 
     f = np.fft.rfftfreq(n, 1.0 / fs)
     spec = np.fft.rfft(xa, axis=1)
     df = fs / n
-    for k in range(1, int(math.floor((fs / 2) / f0)) + 1):
+    for k in range(1, math.floor((fs / 2) / f0) + 1):
         fk = k * f0
         sel = np.abs(f - fk) <= max(bandwidth, 0.5 * df * (1 + 1e-9))
         spec[:, sel] = 0.0
@@ -216,7 +216,7 @@ def ljung_box(e, lags: int = 20):
     lags = v.integer("lags", lags, lo=1, hi=ea.shape[1] - 2)
     n = ea.shape[1]
     z = ea - ea.mean(axis=1, keepdims=True)
-    m = 1 << int(math.ceil(math.log2(2 * n)))
+    m = 1 << math.ceil(math.log2(2 * n))
     sp = np.fft.rfft(z, n=m, axis=1)
     ac = np.fft.irfft(sp * np.conj(sp), n=m, axis=1)[:, : lags + 1]
     rho = ac[:, 1:] / ac[:, :1]

@@ -49,7 +49,7 @@ def check_angle(angle, n_samples: int, n_records: int) -> tuple[np.ndarray, bool
 
 def _n_revs(theta0: float, theta_last: float, k0: int, points_per_rev: int) -> int:
     span = (theta_last - TWO_PI * k0) / TWO_PI + 1.0 / points_per_rev
-    return int(math.floor(span + 1e-9))
+    return math.floor(span + 1e-9)
 
 
 def _resolve_n_revs(n_revs, avail: int, why: str) -> int:

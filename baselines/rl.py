@@ -273,7 +273,7 @@ def train(out, env_kwargs: dict | None = None, total_timesteps: int = 6_000_000,
     meta = {"algo": hp["algo"], "network": net, "observation": obs_spec,
             "obs_size": int(math.prod(model.observation_space.shape)), "n_actions": int(model.action_space.n),
             "env": {k: v for k, v in env_params.items() if k != "bank_key"}, "training": record}
-    npz, js = save_model(model.policy, out, meta)
+    npz, _js = save_model(model.policy, out, meta)
     record["model"] = str(npz.with_suffix(""))
     return record
 

@@ -298,7 +298,7 @@ def summary(sets, cracks, km4, worst) -> str:
                      f"{np.abs(errs[('parallel', 'base', 'crossing')]).max():.1f} %.")
     for name, (fem_d, _pem_d, summ) in cracks.items():
         sy = gb.presets.get(name)
-        dv = [v for v in summ if (v[0], v[1]) == (sy.root_model, sy.crack_start) and v[2] == 1][0]
+        dv = next(v for v in summ if (v[0], v[1]) == (sy.root_model, sy.crack_start) and v[2] == 1)
         best = min(summ, key=lambda v: np.nanmax(summ[v]))
         lines.append(f"- Set {name}, cracked: default (method 1) differs from the FEM's stiffness change by at most "
                      + ", ".join(f"{x:.1f}" for x in summ[dv]) + " percentage points at "

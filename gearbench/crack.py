@@ -155,7 +155,7 @@ class Crack:
 def _depth_and_length_q2(q0_mm: float, face_width_mm: float) -> float:
     """q2 (mm) of the depth_and_length scenario at depth q0 once Wc = W (interpolated, see doc)."""
     threshold = face_width_mm / LENGTH_PER_DEPTH
-    keys = np.array([threshold] + sorted(PAPER2_Q2_MM))
+    keys = np.array([threshold, *sorted(PAPER2_Q2_MM)])
     vals = np.array([0.0] + [PAPER2_Q2_MM[k] for k in sorted(PAPER2_Q2_MM)])
     if face_width_mm != 20.0:
         # The table belongs to W = 20 mm; for another width scale depths by W/20.

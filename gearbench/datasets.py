@@ -28,6 +28,7 @@ functions of (spec, shard index), so local processes and a Dask cluster give the
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import io
@@ -776,10 +777,8 @@ def spec_of_folder(folder) -> DatasetSpec:
     folder = require_dataset_folder(folder)
     problems = []
     manifest = None
-    try:
+    with contextlib.suppress(OSError):
         manifest, _ = _parse_manifest((folder / "manifest.json").read_bytes())
-    except OSError:
-        pass
     spec = _spec_of(folder, manifest, problems)
     if spec is None:
         if manifest is not None:

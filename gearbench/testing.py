@@ -13,6 +13,7 @@ SciPy is imported here, at the top: this module is for tests and scripts, not th
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -123,7 +124,7 @@ def dop853_reference(prob, case=0, rtol=1e-10):
     out = np.empty((prob.n_total, y.size))
     out[0] = y
     j = 1
-    for p, (a, b) in enumerate(zip(nodes[:-1], nodes[1:], strict=True)):
+    for p, (a, b) in enumerate(itertools.pairwise(nodes)):
         f = prob.rhs(case, None if prob.angle_feedback else int(seg_of[p]))
         k = j
         while k < prob.n_total and teval[k] <= b:

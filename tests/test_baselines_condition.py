@@ -84,7 +84,7 @@ def test_condition_normaliser_validates_its_inputs():
     assert cn.regressors_ == ["log(op_speed_rpm)"]  # a constant load is no regressor
     bad = X.copy()
     bad["op_speed_rpm"] = -5.0
-    with pytest.raises(ValueError, match="op_speed_rpm.*> 0"):
+    with pytest.raises(ValueError, match=r"op_speed_rpm.*> 0"):
         cn.transform(bad)
     with pytest.raises(ValueError, match="operating_point"):
         ConditionNormalizer(operating_point=("speed",)).fit(X, y)
@@ -155,7 +155,7 @@ def test_na4star_validates_its_inputs():
         NA4StarDetector(m2="m2_missing").fit(X, y)
     bad = X.copy()
     bad.loc[0, "residual_m4"] = -1.0
-    with pytest.raises(ValueError, match="Negative values.*residual_m4"):
+    with pytest.raises(ValueError, match=r"Negative values.*residual_m4"):
         NA4StarDetector().fit(bad, y)
     with pytest.raises(ValueError, match=r"healthy \(0\) and cracked \(1\)"):
         NA4StarDetector().fit(X, np.zeros(len(X), int))

@@ -3,6 +3,7 @@
 import hashlib
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -190,7 +191,7 @@ def test_metrics_against_sklearn():
 
 def test_bad_configs_fail_at_once_naming_the_key(tmp_path):
     good = (tmp_path / "good.toml")
-    base = open("experiments/quick.toml").read()
+    base = Path("experiments/quick.toml").read_text()
     good.write_text(base)
     load_config(good)
     cases = {

@@ -1,6 +1,8 @@
 """The benchmark protocol (issue 10): repeated grouped k-fold over units, validation use, deployed
 thresholds that never see test data, the vectorised unit bootstrap, paired and rank comparisons."""
 
+from typing import ClassVar
+
 import numpy as np
 import pytest
 from sklearn.base import BaseEstimator, ClassifierMixin
@@ -95,7 +97,7 @@ class Tunable(ClassifierMixin, BaseEstimator):
 class Spy(ClassifierMixin, BaseEstimator):
     """Records what ``fit`` receives (class-level log, the runner builds its own instances)."""
 
-    seen: list = []
+    seen: ClassVar[list] = []
 
     def fit(self, X, y, X_val=None, y_val=None, X_target=None):
         Spy.seen.append({"train": set(X["recording"]), "val": set(X_val["recording"]), "y_val": np.asarray(y_val),

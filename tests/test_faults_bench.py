@@ -104,7 +104,7 @@ def test_mixed_records_are_refused(fake, tmp_path):
     a = runner.run_one(tasks.get("detect"), ds, feats, ModelEntry(name="threshold:f"), 0, tmp_path)
     other = _FakeDataset(_fake_meta(8).assign(load_nm=lambda m: m.load_nm + 1))
     b = runner.run_one(tasks.get("detect"), other, feats, ModelEntry(name="threshold:f"), 1, tmp_path)
-    with pytest.raises(ValueError, match="dataset_digest.*mixed"):
+    with pytest.raises(ValueError, match=r"dataset_digest.*mixed"):
         leaderboard.analyse([a, b], n_boot=100)
     with pytest.raises(ValueError, match="repeated"):
         leaderboard.analyse([a, a], n_boot=100)
@@ -204,7 +204,7 @@ def test_an_import_that_is_not_an_estimator_class_is_refused_without_calling_it(
     marker = tmp_path / "pwned"
     cfg = _config(tmp_path, "evil", models=f'[[models]]\nname = "evil"\nimport = "os:system"\n'
                                             f'params = {{ command = "touch {marker}" }}')
-    with pytest.raises(ValueError, match="os:system.*refused without calling it"):
+    with pytest.raises(ValueError, match=r"os:system.*refused without calling it"):
         load_config(cfg)
     assert main(["run", str(cfg)]) == 2
     assert not marker.exists()
@@ -247,8 +247,8 @@ def test_plain_labels_and_names_stay_inside_the_results_folder(fake, tmp_path):
 # -- a failing user model (item 7) ---------------------------------------------------------------------
 def test_a_model_that_raises_is_named_with_task_seed_and_fold(fake, tmp_path, capsys, data_root):
     ds, feats = fake
+    boom = ModelEntry(name="boom", **{"import": "tests.test_faults_bench:Boom"})
     with pytest.raises(runner.ModelError) as exc:
-        boom = ModelEntry(name="boom", **{"import": "tests.test_faults_bench:Boom"})
         runner.run_one(tasks.get("shift_load"), ds, feats, boom, 2, tmp_path)
     msg = str(exc.value)
     for part in ("model 'boom'", "task 'shift_load'", "seed 2", "fold 0", "fit", "ZeroDivisionError",
@@ -285,7 +285,7 @@ def test_parallel_jobs_write_the_same_records_as_one_process(tmp_path, data_root
     assert main(["run", str(_config(one, "p", models=models, root=data_root)), "--workers", "1"]) == 0
     assert main(["run", str(_config(two, "p", models=models, root=data_root)), "--workers", "1",
                  "--jobs", "2"]) == 0
-    r1, m1 = runner.load_results(one / "res")
+    r1, _m1 = runner.load_results(one / "res")
     r2, m2 = runner.load_results(two / "res")
     assert [r["key"] for r in r1] == [r["key"] for r in r2]
     assert len(r1) == 3

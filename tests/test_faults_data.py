@@ -168,7 +168,7 @@ def test_swapped_shards_are_detected_and_rebuilt(copy, pristine):
     os.rename(s / "00000", s / "tmp")
     os.rename(s / "00002", s / "00000")
     os.rename(s / "tmp", s / "00002")
-    with pytest.raises(D.DatasetIntegrityError, match="holds shard 2 .shards swapped"):
+    with pytest.raises(D.DatasetIntegrityError, match=r"holds shard 2 .shards swapped"):
         D.Dataset.open(copy)
     assert D.verify(copy).bad_shards == [0, 2]
     D.build(pristine["spec"], copy.parent, workers=1, progress=False)
@@ -179,10 +179,10 @@ def test_a_renamed_or_swapped_dataset_folder_is_refused(copy, pristine):
     other = copy.parent / "faults-000000000000"
     os.rename(copy, other)
     with pytest.raises(D.DatasetIntegrityError,
-                       match="describes dataset 'faults-[0-9a-f]{12}', not 'faults-000000000000' .dataset folders"):
+                       match=r"describes dataset 'faults-[0-9a-f]{12}', not 'faults-000000000000' .dataset folders"):
         D.Dataset.open(other)
     (other / "manifest.json").unlink()
-    with pytest.raises(D.DatasetIntegrityError, match="spec.json: names the folder"):
+    with pytest.raises(D.DatasetIntegrityError, match=r"spec.json: names the folder"):
         D.Dataset.open(other)
 
 
@@ -200,7 +200,7 @@ def test_rebuild_after_deleting_the_manifest_issues_no_digest_for_bad_data(fault
         os.rename(s / "00001", s / "00000")
         os.rename(s / "tmp", s / "00001")
         rebuilt = {0, 1}
-    with pytest.raises(D.DatasetIntegrityError, match="manifest.json: is missing"):
+    with pytest.raises(D.DatasetIntegrityError, match=r"manifest.json: is missing"):
         D.Dataset.open(copy)
     D.build(pristine["spec"], copy.parent, workers=1, progress=False)
     _assert_repaired(copy, pristine, rebuilt, before)
@@ -260,7 +260,7 @@ def test_an_old_format_dataset_is_refused_with_the_rebuild_command(copy):
     m = json.loads((copy / "manifest.json").read_text())
     m.pop("format")
     (copy / "manifest.json").write_text(json.dumps(m))
-    with pytest.raises(D.DatasetIntegrityError, match="storage format 1, .* must be rebuilt"):
+    with pytest.raises(D.DatasetIntegrityError, match=r"storage format 1, .* must be rebuilt"):
         D.Dataset.open(copy)
 
 
@@ -302,7 +302,7 @@ def test_forged_zarr_codecs_are_refused_before_decoding(copy, tmp_path):
     _chunk(copy, 1).write_bytes(pickle.dumps(_Payload(marker)))
     _reseal(copy, 1)
     ds = D.Dataset.open(copy)  # consistent digests: opens
-    with pytest.raises(D.DatasetIntegrityError, match="is not the float32 bytes.zstd array"):
+    with pytest.raises(D.DatasetIntegrityError, match=r"is not the float32 bytes.zstd array"):
         ds.signals([2])
     assert not marker.exists()
 

@@ -53,11 +53,11 @@ def mesh_orders(sidebands):
 
 
 def oracle_difference(s):
-    return oracle_filter(s, [0, 1] + mesh_orders(1))
+    return oracle_filter(s, [0, 1, *mesh_orders(1)])
 
 
 def oracle_residual(s):
-    return oracle_filter(s, [0, 1] + mesh_orders(0))
+    return oracle_filter(s, [0, 1, *mesh_orders(0)])
 
 
 def moment(x, j):
@@ -188,7 +188,7 @@ def test_registry():
 
 def test_bad_input():
     X = gear_records(2)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="Found array with dim 3"):
         F.get("rms").fit(X[None])                      # 3-D
     with pytest.raises(ValueError, match="fs / shaft_frequency"):
         F.get("fm4", fs=FS, shaft_frequency=41.3, n_teeth=Z).fit(X)

@@ -131,7 +131,7 @@ def test_dominant_harmonic_is_chosen_per_record():
     dom = F.NarrowbandDemodulation(**kw).fit(X).transform(X)
     np.testing.assert_array_equal(dom[0], F.NarrowbandDemodulation(harmonic=1, **kw).fit(X).transform(X)[0])
     np.testing.assert_array_equal(dom[1], F.NarrowbandDemodulation(harmonic=3, **kw).fit(X).transform(X)[1])
-    assert list(F.NarrowbandDemodulation(**kw).fit(X).get_feature_names_out())[0] == "demod_dom_am_kurtosis"
+    assert next(iter(F.NarrowbandDemodulation(**kw).fit(X).get_feature_names_out())) == "demod_dom_am_kurtosis"
     with pytest.raises(ValueError, match="harmonic"):
         F.NarrowbandDemodulation(harmonic="largest", **kw).fit(X)
 
@@ -208,7 +208,7 @@ def test_squared_envelope_spectrum_of_an_am_tone():
     t = np.arange(n) / fs
     fm, fc = 40.0, 6000.0
     x = (1 + m * np.cos(2 * np.pi * fm * t)) * np.cos(2 * np.pi * fc * t + 0.2) + 0.5 * np.cos(2 * np.pi * 15e3 * t)
-    f, ses = S.squared_envelope_spectrum(x, fs, (4000.0, 8000.0))
+    _f, ses = S.squared_envelope_spectrum(x, fs, (4000.0, 8000.0))
     for freq, want in ((0.0, 1 + m * m / 2), (fm, 2 * m), (2 * fm, m * m / 2), (3 * fm, 0.0)):
         assert ses[round(float(freq * n / fs))] == pytest.approx(want, abs=1e-12)
     k = np.abs(np.fft.fftfreq(n, 1 / fs))
@@ -261,7 +261,7 @@ def test_spectral_kurtosis_known_values():
     kg = S.kurtogram(noise, fs, 3)
     assert abs(np.nanmean(kg.kurtosis)) < 0.05
     assert np.nanmax(np.abs(kg.kurtosis)) < 0.3
-    f, sk = S.spectral_kurtosis(noise, fs, 256)
+    _f, sk = S.spectral_kurtosis(noise, fs, 256)
     inner = sk[:, 5:-5]
     assert abs(np.mean(inner)) < 0.05
     assert np.max(np.abs(inner)) < 0.5

@@ -189,7 +189,7 @@ def test_feature_table_refuses_non_finite_recordings(ds):
     matrix refuse, naming each recording and the reason; nothing is cached."""
     ds = DeadSensorDataset(ds.spec, ds.folder, ds.meta, ds._manifest, ds.digest)
     bad = ds.meta.iloc[[3, 17]]
-    with pytest.raises(ValueError) as exc:
+    with pytest.raises(ValueError, match=r"2 recording\(s\) give non-finite features") as exc:
         featurize.featurize(ds, progress=False)
     msg = str(exc.value)
     r3, r17 = int(bad["recording"].iloc[0]), int(bad["recording"].iloc[1])

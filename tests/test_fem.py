@@ -145,7 +145,7 @@ def test_method3_calibrated_exponent_is_the_scripts_fit():
     spec = importlib.util.spec_from_file_location("fit_method3", ROOT / "experiments" / "fit_method3.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    g, report = mod.fit()
+    g, _report = mod.fit()
     assert METHOD3_CALIBRATED_EXPONENT == pytest.approx(g, abs=2e-3)  # noqa: SIM300 — a constant, not a literal; approx goes on the right
     saved = R.load("method3_calibration")
     assert saved["exponent"] == pytest.approx(g, abs=2e-3)

@@ -44,7 +44,7 @@ def test_contacts_follow_teeth_and_pairs_alternate():
     pair = presets.get("A").pair
     n = 25 * 200
     theta = np.arange(n) * 2 * math.pi / n
-    phase, tooth, active = pair.contacts(theta)
+    _phase, tooth, active = pair.contacts(theta)
     n_pairs = active.sum(axis=1)
     assert set(np.unique(n_pairs)) == {1, 2}
     # fraction of double contact = CR − 1

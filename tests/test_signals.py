@@ -243,7 +243,7 @@ def test_burg_recovers_ar4():
     np.testing.assert_allclose(a, A4, atol=0.03)
     assert sigma2 == pytest.approx(1.0, rel=0.03)
     # an AR(2) fit is clearly worse (the test can fail)
-    a2, s2 = S.burg(x, 2)
+    _a2, s2 = S.burg(x, 2)
     assert s2 > 2 * sigma2
 
 
@@ -258,7 +258,7 @@ def test_ar_residual_is_white():
     assert e.shape == (1, 3 * SPR - 400)
     q, p = S.ljung_box(e[0], lags=20)
     assert p > 0.01, (q, p)
-    q0, p0 = S.ljung_box(test[0], lags=20)
+    _q0, p0 = S.ljung_box(test[0], lags=20)
     assert p0 < 1e-10   # the raw signal is far from white
 
 

@@ -139,7 +139,7 @@ def warm_up():
     X = rng.normal(size=(20, 64)).astype(np.float32)
     y = np.arange(20) % 2
     for name in ("minirocket", "multirocket", "cnn"):
-        kinds, factory = models.resolve(name)
+        _kinds, factory = models.resolve(name)
         factory({"num_kernels": 84} if "rocket" in name else {"epochs": 1}, 0).fit(X, y)
 
 

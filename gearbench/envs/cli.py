@@ -163,7 +163,7 @@ def _eval(args) -> int:
     learned = [n for n in names if registry.get(n).model]
     loaded = {}
     for n in learned:  # the model is read (and refused if unsafe or damaged) before anything long
-        if not model.with_suffix(".json").exists() and not model.suffix == ".zip":
+        if not model.with_suffix(".json").exists() and model.suffix != ".zip":
             if args.policies is not None:
                 raise ValueError(f"model = {str(model)!r} does not exist (`gearbench policy train` writes one)")
             log.warning("no model at %s: run `gearbench policy train` first (%s skipped)", model, n)

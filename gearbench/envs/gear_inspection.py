@@ -94,6 +94,7 @@ Observation (``Box`` float32, 12 values)
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -186,7 +187,7 @@ class GearInspectionEnv(gym.Env):
         Healthy noise draws of the simulate fidelity's normalisation.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, fidelity: str = "bank", preset: str = "A", scenario: str = "depth_and_length",
                  step_hours: float = 1.0, horizon: int = 500, speeds_rpm=(2000.0, 2400.0, 3000.0),
@@ -258,8 +259,8 @@ class GearInspectionEnv(gym.Env):
                         dtype=np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(3)
-        self.observation_names = (list(features) + ["speed", "load", "hours_since_replacement",
-                                                    "hours_since_inspection", "inspection", "inspected_depth"])
+        self.observation_names = [*features, "speed", "load", "hours_since_replacement", "hours_since_inspection",
+                                  "inspection", "inspected_depth"]
         self._crack: CrackState | None = None
 
     # ------------------------------------------------------------------ parameters and helpers

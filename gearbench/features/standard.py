@@ -109,5 +109,5 @@ class StandardFeatures(SynchronousMixin, SignalFeature):
             spec = amplitude_spectrum(x)
             first = amp[:, z - 1] + amp[:, z + 1]
             out[i: i + x.shape[0]] = np.column_stack(
-                cols + [sb._compute(x, spectrum=spec), first / 2.0, first / cols[6]])
+                [*cols, sb._compute(x, spectrum=spec), first / 2.0, first / cols[6]])
         return out

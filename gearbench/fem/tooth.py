@@ -30,6 +30,7 @@ difference of the two is reported as the local part.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import time
@@ -305,8 +306,8 @@ def _crack_constraints(tri, model: ElasticModel, crack_xy):
         copy = dict(zip(minus.tolist(), plus.tolist(), strict=True))
         tip_node = int(tri.crack_tip)
         copy[tip_node] = tip_node
-        chain = minus.tolist() + [tip_node]
-        for a, b in zip(chain[:-1], chain[1:], strict=True):
+        chain = [*minus.tolist(), tip_node]
+        for a, b in itertools.pairwise(chain):
             fm = key[tuple(sorted((a, b)))]
             fp = key[tuple(sorted((copy[a], copy[b])))]
             pairs.append((fd[:, fm], fd[:, fp]))

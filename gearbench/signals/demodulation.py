@@ -70,7 +70,7 @@ def complex_envelope(spectrum: np.ndarray, n: int, carrier_order: int, half_band
     orders c−B..c+B shifted to −B..B, positive orders doubled (step 2 of the module docstring).
     """
     c, b = carrier_order, half_band
-    full = np.zeros(spectrum.shape[:-1] + (n,), dtype=np.complex128)
+    full = np.zeros((*spectrum.shape[:-1], n), dtype=np.complex128)
     band = 2.0 * spectrum[..., c - b: c + b + 1]
     full[..., : b + 1] = band[..., b:]          # orders 0..B
     full[..., n - b:] = band[..., :b]           # orders −B..−1

@@ -49,7 +49,7 @@ def band_mask(n: int, fs: float, lo, hi) -> np.ndarray:
 
 def analytic_from_spectrum(spectrum: np.ndarray, mask: np.ndarray, n: int) -> np.ndarray:
     """Analytic signal (…, n) of the bins ``mask`` of an rfft ``spectrum`` of records of n samples."""
-    full = np.zeros(spectrum.shape[:-1] + (n,), dtype=np.complex128)
+    full = np.zeros((*spectrum.shape[:-1], n), dtype=np.complex128)
     m = spectrum.shape[-1]
     full[..., :m] = np.where(mask, 2.0 * spectrum, 0.0)
     if n % 2 == 0:

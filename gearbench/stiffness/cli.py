@@ -42,7 +42,7 @@ def series_for(scenario: str, system) -> list:
 
 def stiffness_table(system, cracks, case_numbers, method: int, points_per_mesh: int, n_slices: int):
     """Rows of min/mean Km and the reduction of the minimum against the healthy tooth."""
-    ms = mesh_stiffness(system, [None] + cracks, method=method, points_per_mesh=points_per_mesh,
+    ms = mesh_stiffness(system, [None, *cracks], method=method, points_per_mesh=points_per_mesh,
                         n_slices=n_slices)
     win = ms.cracked_window()
     healthy_min = ms.km[0, win].min()

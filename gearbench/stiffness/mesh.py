@@ -321,7 +321,7 @@ def mesh_stiffness(system: GearSystem, crack=None, method: int = DEFAULT_METHOD,
     m = grid.cycle_segments
 
     # one mesh cycle: node offsets, and per segment type which slots are in contact
-    offs = np.array(grid.cycle_offsets + (tm,))
+    offs = np.array((*grid.cycle_offsets, tm))
     per = [offs[j] + (offs[j + 1] - offs[j]) * np.arange(grid.n_cells[j] + 1) / grid.n_cells[j] for j in range(m)]
     cyc_off = np.concatenate(per)                                          # (n_cyc_nodes,)
     cyc_type = np.concatenate([np.full(p.size, j) for j, p in enumerate(per)])
@@ -340,7 +340,7 @@ def mesh_stiffness(system: GearSystem, crack=None, method: int = DEFAULT_METHOD,
     beam_p = ToothBeam.of(pair.pinion, system.root_model, system.crack_start)
     beam_g = ToothBeam.of(pair.gear, system.root_model, system.crack_start)
     # the healthy pinion tooth is the last case of the batch, so it is computed in the same call
-    tp = tooth_terms(beam_p, a1p, cases + [None], method, e_mod, g_mod, n_slices)
+    tp = tooth_terms(beam_p, a1p, [*cases, None], method, e_mod, g_mod, n_slices)
     tg = tooth_terms(beam_g, a1g, [None], method, e_mod, g_mod, n_slices)
     kt_p, kt_ph = tp["tooth"][:-1], tp["tooth"][-1]
     kt_g = tg["tooth"][0]

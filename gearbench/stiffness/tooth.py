@@ -164,10 +164,7 @@ class ToothBeam:
         h, uu, _ = self._involute(alpha)
         order = np.argsort(uu)
         out = np.interp(u, uu[order], h[order])
-        if self.fillet_u.size:
-            below = np.interp(u, self.fillet_u, self.fillet_h)
-        else:
-            below = np.full_like(u, self.h_base)
+        below = np.interp(u, self.fillet_u, self.fillet_h) if self.fillet_u.size else np.full_like(u, self.h_base)
         return np.where(u < self.u_base, below, out)
 
     def load_point(self, alpha1):

@@ -1,4 +1,6 @@
-"""Dynamic simulator: the four lumped-parameter gear models of the seed (6, 8, 8→6 and 12 DOF),
+"""Dynamic simulator: the four lumped-parameter gear models of the seed.
+
+Dynamic simulator: the four lumped-parameter gear models of the seed (6, 8, 8→6 and 12 DOF),
 event-aligned numba Runge–Kutta kernels batched over crack cases, modal analysis, FRF and Campbell
 diagram.
 

@@ -1,5 +1,7 @@
-"""Numba kernels of the dynamic simulator (private): the integrator, written once here as a
-template and specialised per model into ``_generated.py`` (see :mod:`._codegen`).
+"""Numba kernels of the dynamic simulator (private).
+
+The integrator, written once here as a template and specialised per model into ``_generated.py``
+(see :mod:`._codegen`).
 
 The equation integrated (see :mod:`gearbench.dynamics.models` for its derivation):
 
@@ -75,7 +77,9 @@ TEMPLATE = '''
 @nb.njit(**_OPTS)
 def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
                          n_total, n_skip, store_idx, bound, spr, ptol, out):
-    """Event-aligned fixed-step RK of model __NAME__ over ``n_total`` output samples of spacing ``dt``
+    """Event-aligned fixed-step Runge–Kutta integration of one case of model __NAME__.
+
+    Event-aligned fixed-step RK of model __NAME__ over ``n_total`` output samples of spacing ``dt``
     (sample 0 = ``y0`` at t = 0), at most ``dt/n_sub`` per step; ``method`` 0: RK4, 1: DP5.
 
     Writes q[store_idx] of samples k >= n_skip into ``out[k - n_skip]``.  Returns 0, or k + 1 for
@@ -251,8 +255,10 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
 @nb.njit(parallel=True, **_OPTS)
 def integrate_batch___M__(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
-    """All cases of model __NAME__ in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
+    """All cases of model __NAME__ in parallel (prange over cases).
+
+    coefs (nc, n_cells, 6, 4), y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
+    """
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case___M__(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,

@@ -1,5 +1,6 @@
-"""Modal analysis of the linearised models at a fixed mesh stiffness: eigenfrequencies, mode
-shapes, frequency response (receptance) and the Campbell diagram of model 4.
+"""Modal analysis of the linearised models at a fixed mesh stiffness.
+
+Eigenfrequencies, mode shapes, frequency response (receptance) and the Campbell diagram of model 4.
 
 Linearised model at fixed Km (friction ignored unless friction weights are given, see
 :meth:`gearbench.dynamics.models.Model.stiffness`):
@@ -61,8 +62,9 @@ def mean_km(system: GearSystem, points_per_mesh: int = 50) -> float:
 
 def modes(system: GearSystem, model="6dof", km: float | None = None, *, damped: bool = True,
           gyroscopic: bool = True, speed_p: float | None = None, friction=(0.0, 0.0, 0.0)) -> Modes:
-    """Eigenfrequencies and mode shapes of ``model`` at mesh stiffness ``km`` (N/m; default the
-    mean healthy Km).  ``numpy.linalg.eig`` of the first-order state matrix.
+    """Eigenfrequencies and mode shapes of ``model`` at mesh stiffness ``km`` (N/m; default the mean healthy Km).
+
+    ``numpy.linalg.eig`` of the first-order state matrix.
     """
     mdl = _model(system, model, gyroscopic, speed_p)
     km = mean_km(system) if km is None else v.positive("km", km)
@@ -120,7 +122,9 @@ def frf(system: GearSystem, model="6dof", km: float | None = None, freqs=None, *
 
 
 def peak_frequencies(freqs, h, prominence: float = 0.05) -> np.ndarray:
-    """Frequencies of the local maxima of |h| (those above ``prominence``·max|h| of a neighbour
+    """Frequencies (Hz) of the local maxima of |h|, refined by a parabola.
+
+    Frequencies of the local maxima of |h| (those above ``prominence``·max|h| of a neighbour
     minimum ratio), refined by a parabola through the three points around each maximum (Hz).
     """
     a = np.abs(np.asarray(h))
@@ -141,8 +145,9 @@ def peak_frequencies(freqs, h, prominence: float = 0.05) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Campbell:
-    """Eigenfrequencies (Hz) against pinion speed: ``frequencies[i, j]`` mode j at ``speeds[i]``
-    (rad/s), modes sorted by frequency at each speed.
+    """Eigenfrequencies (Hz) against pinion speed.
+
+    ``frequencies[i, j]`` mode j at ``speeds[i]`` (rad/s), modes sorted by frequency at each speed.
     """
 
     speeds: np.ndarray

@@ -123,8 +123,10 @@ class Model:
         return self.cm_const + self.cm_sqrt * np.sqrt(km)
 
     def stiffness(self, km, f=(0.0, 0.0, 0.0)):
-        """Linearised stiffness at fixed Km: K0 + Km·(g − μ·(f0·hx + f1·hp + f2·hg))·gᵀ (the force
-        −N·g + μN(…) with N = Km·g·q moved to the left-hand side; not symmetric with friction).
+        """Linearised stiffness at fixed Km.
+
+        K0 + Km·(g − μ·(f0·hx + f1·hp + f2·hg))·gᵀ (the force −N·g + μN(…) with N = Km·g·q moved to
+        the left-hand side; not symmetric with friction).
 
         ``f`` = (f0, f1, f2) friction weights (0 → friction ignored, the default for modal work).
         """

@@ -1,5 +1,6 @@
-"""Batch simulation of a case series: Km of every case in one ``mesh_stiffness`` call, then all cases
-in one parallel numba kernel.
+"""Batch simulation of a case series.
+
+Km of every case in one ``mesh_stiffness`` call, then all cases in one parallel numba kernel.
 
 Time integration (see :mod:`._kernels`): event-aligned fixed-step Dormand–Prince 5 (default) or
 classical RK4, at most h = 1/(fs·substeps) per step, every mesh event (contact entry, exit, pitch
@@ -116,7 +117,9 @@ class Problem:
         return int(self.tabs.shape[0])
 
     def event_times(self, t_end: float):
-        """Times (s) in (0, t_end) at which the nominal angle ωp·t crosses a breakpoint, and the
+        """Times (s) at which the nominal angle crosses a breakpoint, and the segment that starts at each.
+
+        Times (s) in (0, t_end) at which the nominal angle ωp·t crosses a breakpoint, and the
         segment that starts at each.
         """
         g = self.grid
@@ -129,7 +132,9 @@ class Problem:
         return t[keep], seg[keep]
 
     def rhs(self, case: int = 0, segment: int | None = None):
-        """A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for
+        """A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for oracles).
+
+        A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for
         oracles); ``segment`` fixes the stiffness segment (one-sided values at its ends), else it is
         found from the lookup angle.
         """
@@ -285,7 +290,9 @@ def auto_substeps(prob: Problem, integrator: str = "dp5") -> int:
 
 def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
               integrator: str = "dp5", *, stride: int = 1, steady_state_tol: float | None = None) -> np.ndarray:
-    """Run the kernel: returns (n_cases, n_keep, n_store) of the stored DOFs at the output samples
+    """Run the kernel: the stored DOFs of every case at the output samples.
+
+    Run the kernel: returns (n_cases, n_keep, n_store) of the stored DOFs at the output samples
     k·stride (k·stride ≥ n_skip).  Raises :class:`DivergenceError` when a case diverges.
     """
     mdl = prob.model
@@ -326,7 +333,9 @@ def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None
 
 
 def richardson_error(y_h: np.ndarray, y_ref: np.ndarray, order: int, ratio: float) -> float:
-    """Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples
+    """Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples.
+
+    Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples
     (2: twice as coarse, 0.5: twice as fine): e_h ≈ ||y_h − y_ref|| / |ratio^p − 1| (see module doc).
     """
     y_h = np.asarray(y_h, dtype=float)

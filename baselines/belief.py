@@ -1,4 +1,6 @@
-"""Belief-state maintenance policy: a grid filter on the crack state, acting on the posterior probability
+"""Belief-state maintenance policy: a grid filter on the crack state.
+
+Belief-state maintenance policy: a grid filter on the crack state, acting on the posterior probability
 of a breakage before the next decision — the near-optimal reference of ``gearbench/GearInspection-v0``.
 
 It knows the environment's model (read from the environment it is bound to, exactly as the environment
@@ -94,7 +96,9 @@ class BeliefState(Policy):
 
     # ------------------------------------------------------------------ learning the likelihoods
     def fit(self, env) -> BeliefState:
-        """Estimate the feature distributions (mean, covariance, cross-covariance of neighbouring grid
+        """Estimate the feature distributions per operating point and bank depth from ``env``'s feature bank.
+
+        Estimate the feature distributions (mean, covariance, cross-covariance of neighbouring grid
         depths of one draw) per operating point and bank depth from ``env``'s feature bank.
         """
         e = env.unwrapped
@@ -285,9 +289,11 @@ class BeliefState(Policy):
         self._P /= total
 
     def failure_probability(self, op: int) -> float:
-        """Posterior probability of a breakage within ``lookahead`` steps if the machine keeps running: at
-        operating point ``op`` if it does not change in that time (probability (1 − op_change_prob)^lookahead),
-        otherwise averaged over the operating points (each at a constant point over the lookahead).
+        """Posterior probability of a breakage within ``lookahead`` steps if the machine keeps running.
+
+        At operating point ``op`` if it does not change in that time (probability (1 −
+        op_change_prob)^lookahead), otherwise averaged over the operating points (each at a constant point over
+        the lookahead).
         """
         stay = (1.0 - self.env.op_change_prob) ** self.lookahead
         pf = np.array([float((self._P * fh).sum()) for fh in self._fail_h[self.lookahead]])

@@ -133,7 +133,9 @@ class PhysicsInverseDepth(RegressorMixin, BaseEstimator):
         return grid
 
     def fit(self, X, y=None):
-        """Learn the healthy spread of each feature (rows with y == 0; all rows without y) and
+        """Learn the healthy spread of each feature and simulate the operating points of X.
+
+        Learn the healthy spread of each feature (rows with y == 0; all rows without y) and
         simulate the operating points of X; the depth labels are not used.
         """
         if self.mode not in ("fit", "calibrated"):

@@ -1,4 +1,6 @@
-"""Maintenance decision rules for ``gearbench/GearInspection-v0`` (registered with
+"""Maintenance decision rules for ``gearbench/GearInspection-v0``.
+
+Maintenance decision rules for ``gearbench/GearInspection-v0`` (registered with
 :mod:`gearbench.envs.policies` on import; discovered through the ``gearbench.policies`` entry point).
 
 Every rule reads the observation by name (``self.idx``, set by :meth:`Policy.bind`).  Heuristics:
@@ -105,7 +107,9 @@ class FeatureThreshold(Policy):
 
 
 class FeatureInspection(FeatureThreshold):
-    """Inspect when the EWMA of feature ratio ``feature`` exceeds ``threshold``; replace at the next step
+    """Inspect on an EWMA alarm of a feature ratio; replace when the inspection finds a deep crack.
+
+    Inspect when the EWMA of feature ratio ``feature`` exceeds ``threshold``; replace at the next step
     if the inspection finds a crack of depth ≥ ``depth_threshold`` (m), otherwise restart the average
     (an alarm confirmed by inspection before the costly replacement).
     """

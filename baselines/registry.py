@@ -1,4 +1,6 @@
-"""Registers the baselines with :mod:`gearbench.bench.models` (loaded through the ``gearbench.models``
+"""Registers the baselines with :mod:`gearbench.bench.models`.
+
+Registers the baselines with :mod:`gearbench.bench.models` (loaded through the ``gearbench.models``
 entry point), each with its declared hyper-parameter grid.
 
 The runner fits every combination of a grid on the training units, scores it on the validation

@@ -1,4 +1,6 @@
-"""Learned maintenance policies: PPO on a scaled observation history (stable-baselines3), or a recurrent
+"""Learned maintenance policies: PPO or recurrent PPO on a scaled observation history.
+
+Learned maintenance policies: PPO on a scaled observation history (stable-baselines3), or a recurrent
 PPO (sb3-contrib ``RecurrentPPO``, an LSTM policy), trained on the feature banks of several noise seeds.
 
 Model files hold no pickle
@@ -63,7 +65,9 @@ def _int_field(meta: dict, key: str, lo: int, hi: int, where: str) -> int:
 
 
 def read_spec(path) -> dict:
-    """The validated metadata of a model (``ValueError`` naming the file and field on anything unexpected):
+    """The validated metadata of a model.
+
+    The validated metadata of a model (``ValueError`` naming the file and field on anything unexpected):
     the format checks of :func:`gearbench.envs.model_files.read_metadata`, then every field this module
     rebuilds a network from.
     """
@@ -114,7 +118,9 @@ def _build_policy(meta: dict):
 
 
 def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
-    """Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``
+    """Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``.
+
+    Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``
     (:func:`gearbench.envs.model_files.save`).
     """
     arrays = {k: t.detach().cpu().numpy() for k, t in policy.state_dict().items()}
@@ -124,7 +130,9 @@ def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
 
 
 def load_model(path):
-    """(sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`; nothing in the
+    """(sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`.
+
+    (sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`; nothing in the
     files is unpickled or executed (see the module doc).
     """
     meta = read_spec(path)
@@ -150,7 +158,9 @@ def load_model(path):
 
 # ---------------------------------------------------------------------------------------------- the policy
 class LearnedPolicy(Policy):
-    """A trained model (:func:`load_model`) acting greedily (most probable action) on the
+    """A trained model (:func:`load_model`) acting greedily (most probable action).
+
+    A trained model (:func:`load_model`) acting greedily (most probable action) on the
     :class:`~gearbench.envs.wrappers.ObservationHistory` of its metadata.
     """
 

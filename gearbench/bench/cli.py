@@ -10,7 +10,9 @@ from pathlib import Path
 
 
 def _dataset_errors(func):
-    """Operating-system errors of a dataset command (read-only folder, full disk, a file where a folder
+    """Decorator: operating-system errors of a dataset command become one line naming the path.
+
+    Operating-system errors of a dataset command (read-only folder, full disk, a file where a folder
     must be) become one line naming the path, exit status 2.
     """
 
@@ -26,8 +28,10 @@ def _dataset_errors(func):
 
 
 def _dataset_target(args):
-    """(spec, dataset folder) of the SPEC_OR_FOLDER argument: a spec TOML file (the folder is named by
-    its hash under --root) or a dataset folder (its stored spec; its parent is the root).
+    """(spec, dataset folder) of the SPEC_OR_FOLDER argument.
+
+    A spec TOML file (the folder is named by its hash under --root) or a dataset folder (its stored
+    spec; its parent is the root).
     """
     from ..datasets import load_spec, spec_of_folder
 

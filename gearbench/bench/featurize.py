@@ -79,7 +79,9 @@ def align_to_tachometer(x: np.ndarray, start_angle: float, samples_per_rev: int)
 
 
 def aligned_revolutions(x: np.ndarray, start_angles, samples_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
-    """(first aligned revolution, synchronous average of the aligned revolutions), each
+    """First aligned revolution and synchronous average of the aligned revolutions of records x.
+
+    (first aligned revolution, synchronous average of the aligned revolutions), each
     (n_records, samples_per_rev), of the records x (n_records, n) (:func:`align_to_tachometer`).
     """
     first = np.empty((x.shape[0], samples_per_rev))
@@ -103,7 +105,9 @@ def _largest_drop(f: np.ndarray) -> np.ndarray:
 
 
 def zoom_nfft(fs: float) -> int:
-    """Zero-padded length of the zoomed block spectra: the power of two giving a frequency grid of
+    """Zero-padded length of the zoomed block spectra (a power of two).
+
+    Zero-padded length of the zoomed block spectra: the power of two giving a frequency grid of
     at most ``TABLE_PARAMS["stft"]["zoom_grid_hz"]`` (24.4 Hz: 8192 points at 200 kHz, 2048 at 50 kHz).
     """
     return int(2 ** math.ceil(math.log2(fs / TABLE_PARAMS["stft"]["zoom_grid_hz"] - 1e-9)))
@@ -111,7 +115,9 @@ def zoom_nfft(fs: float) -> int:
 
 def stft_drop_table(first: np.ndarray, mean: np.ndarray, fs: float, samples_per_rev: int, contact_ratio: float,
                     n_teeth: int, *, nfft: int | None = None) -> dict:
-    """{"stft_{seed,zoom}_drop_{single,double}": (n_records,)} (Hz) from the aligned revolutions of
+    """STFT drop features (Hz) of the aligned revolutions.
+
+    {"stft_{seed,zoom}_drop_{single,double}": (n_records,)} (Hz) from the aligned revolutions of
     :func:`aligned_revolutions`: the largest drop of a block's mode-3 peak below the median of its
     kind.  ``nfft`` of the zoomed spectra: :func:`zoom_nfft` by default.
     """
@@ -131,7 +137,9 @@ def stft_drop_table(first: np.ndarray, mean: np.ndarray, fs: float, samples_per_
 
 def feature_rows(x: np.ndarray, start_angles, fs: float, shaft_frequency: float, n_teeth: int,
                  contact_ratio: float):
-    """Feature table (pandas.DataFrame, one row per record, columns of the module docstring except
+    """Feature table of records x (n_records, n) of one speed, one row per record.
+
+    Feature table (pandas.DataFrame, one row per record, columns of the module docstring except
     the operating point) of records x (n_records, n) of one speed, each starting at pinion angle
     ``start_angles[i]`` (rad).  Records that cannot give features give NaN rows (a
     :class:`gearbench.features.FeatureWarning` names them).

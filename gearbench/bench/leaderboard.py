@@ -83,9 +83,11 @@ def _float(v) -> float:
 
 
 def rows_of(records: list) -> dict:
-    """Test rows of the records of one (task, model), seeds stacked: arrays ``rep, fold, unit, recording,
-    target, level, score`` and, for a detector, ``flag_<a>`` (flagged at the deployed threshold of target
-    rate ``a``) and ``oracle`` (flagged at the 1 % threshold read off the fold's own test healthy scores).
+    """Test rows of the records of one (task, model), seeds stacked.
+
+    Arrays ``rep, fold, unit, recording, target, level, score`` and, for a detector, ``flag_<a>`` (flagged
+    at the deployed threshold of target rate ``a``) and ``oracle`` (flagged at the 1 % threshold read off
+    the fold's own test healthy scores).
     """
     for i, r in enumerate(records):
         _check_record(r, f"record {i}")
@@ -522,7 +524,9 @@ def to_html(board: Board, png_name: str | None = None, title: str = "gearbench l
 
 
 def render(board: Board, out_dir, title: str = "gearbench leaderboard", stamp: str | None = None) -> dict:
-    """Write leaderboard.{md,html,png}, paired.md, ranks.md and cd_<kind>.png into ``out_dir``
+    """Write the leaderboard files (Markdown, HTML, PNG) into ``out_dir``.
+
+    Write leaderboard.{md,html,png}, paired.md, ranks.md and cd_<kind>.png into ``out_dir``
     (``stamp``: a first line for the Markdown files, e.g. the command that made them).
     """
     out = Path(out_dir)

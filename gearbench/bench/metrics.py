@@ -182,7 +182,9 @@ class UnitBootstrap:
         return unit_columns(row_units, self.units)[1]
 
     def replicates(self, statistic):
-        """``(point value, value of every resample)`` of ``statistic`` (the point value at unit weights);
+        """``(point value, value of every resample)`` of ``statistic``.
+
+        ``(point value, value of every resample)`` of ``statistic`` (the point value at unit weights);
         a dict of statistics gives a dict of such pairs.
         """
         many = isinstance(statistic, dict)
@@ -193,7 +195,9 @@ class UnitBootstrap:
 
 
 def interval(values, alpha: float = 0.05, method: str = "linear") -> tuple[float, float]:
-    """Percentile interval of bootstrap replicates (NaN replicates dropped; ``inf`` — "never" — kept at its
+    """Percentile interval of bootstrap replicates.
+
+    Percentile interval of bootstrap replicates (NaN replicates dropped; ``inf`` — "never" — kept at its
     place in the order: ``method`` is a :func:`numpy.quantile` method, ``"inverted_cdf"`` for discrete
     values).
     """

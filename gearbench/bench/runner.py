@@ -64,7 +64,9 @@ TSA_POINTS = 512
 
 
 def cpu_seconds() -> float:
-    """CPU time of this process, every thread, plus that of its finished child processes (dataset
+    """CPU time (user + system, s) of this process and of its finished child processes.
+
+    CPU time of this process, every thread, plus that of its finished child processes (dataset
     workers): user + system, s.
     """
     t = os.times()
@@ -228,7 +230,9 @@ def _better(task, new: float, old: float) -> bool:
 
 
 def run_one(task, ds: Dataset, inputs, entry, seed: int, out: Path, benchmark: str = "") -> dict | None:
-    """Fit and score one model on every fold of repetition ``seed`` of one task; write and return the
+    """Fit and score one model on every fold of repetition ``seed`` of one task.
+
+    Fit and score one model on every fold of repetition ``seed`` of one task; write and return the
     record (``None`` when the model does not serve the task's kind).
     """
     if not isinstance(inputs, Inputs):
@@ -343,7 +347,9 @@ def config_digest(cfg: BenchmarkConfig) -> str:
 
 def run(config, *, progress: bool = True, scheduler: str | None = None, workers: int | None = None,
         jobs: int = 1) -> dict:
-    """Run a benchmark config (path or :class:`BenchmarkConfig`); write and return the run manifest (the
+    """Run a benchmark config; write and return the run manifest.
+
+    Run a benchmark config (path or :class:`BenchmarkConfig`); write and return the run manifest (the
     records themselves: :func:`load_results`, so that a large run does not hold them all in memory).
 
     The manifest (``<results>/manifest.json``) names the config, its digest, every record (path, key,
@@ -400,7 +406,9 @@ _WORKER_INPUTS: dict = {}
 
 
 def _worker_init(folders: dict) -> None:
-    """Job process: one thread per numerical library (two cores, two jobs: no oversubscription), then
+    """Initialise a job process: thread limits, then every dataset and its feature table.
+
+    Job process: one thread per numerical library (two cores, two jobs: no oversubscription), then
     open every dataset and its (cached) feature table.
     """
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -421,8 +429,10 @@ def _worker_job(task_name: str, dataset: str, entry, seed: int, out: Path, bench
 
 
 def _run_parallel(jobs, opened, out, benchmark, n, progress):
-    """``run_one`` of every job in ``n`` spawned processes; results in job order.  Synchronous residuals
-    (shared by several models) are cached by this process first, so the jobs only read them.
+    """``run_one`` of every job in ``n`` spawned processes; results in job order.
+
+    Synchronous residuals (shared by several models) are cached by this process first, so the jobs
+    only read them.
     """
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor

@@ -1,5 +1,4 @@
-"""Tooth-root crack growth of the cracked pinion tooth: a Weibull initiation time, then threshold-aware
-Paris growth.
+"""Tooth-root crack growth of the cracked pinion tooth: a Weibull initiation time, then threshold-aware Paris growth.
 
 Model
 -----
@@ -109,7 +108,9 @@ _ARREST_OFFSET = 1e-7
 
 
 def lewis_form_factor(n_teeth: int) -> float:
-    """Lewis form factor Y_L of a 20° full-depth tooth (−), linear in the tooth number between
+    """Lewis form factor Y_L of a 20° full-depth tooth (−).
+
+    Lewis form factor Y_L of a 20° full-depth tooth (−), linear in the tooth number between
     the entries of Shigley Table 14-2 (12 ≤ n_teeth ≤ 400).
     """
     n = v.integer("n_teeth", n_teeth, lo=LEWIS_TEETH[0], hi=LEWIS_TEETH[-1])
@@ -144,7 +145,9 @@ def root_stress(system, load_torque: float | None = None, stress_concentration: 
 
 
 def crack_model_limit(system, angle: float = DEFAULT_ANGLE) -> tuple[float, float]:
-    """(hc, hc/sin αc) in m: the crack-initiation half thickness of the pinion and the largest depth
+    """(hc, hc/sin αc) in m: crack-initiation half thickness and largest depth of the model.
+
+    (hc, hc/sin αc) in m: the crack-initiation half thickness of the pinion and the largest depth
     the mesh-stiffness model allows (the crack tip may not cross the tooth centre line).
     """
     from ..stiffness.tooth import ToothBeam
@@ -179,7 +182,9 @@ class GrowthTable:
     grows: bool
 
     def advance(self, depth: float, c_cycles: float) -> tuple[float, float]:
-        """New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure
+        """New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure.
+
+        New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure
         (1.0 when the crack survives the step; < 1 when it breaks: the new depth is then the failure
         depth).
         """
@@ -212,7 +217,9 @@ class GrowthTable:
 
 @dataclass(frozen=True)
 class CrackGrowth:
-    """Crack initiation and threshold-aware Paris growth of the pinion tooth (see the module doc for
+    """Crack initiation and threshold-aware Paris growth of the pinion tooth.
+
+    Crack initiation and threshold-aware Paris growth of the pinion tooth (see the module doc for
     every constant and its source).
 
     Parameters
@@ -326,8 +333,9 @@ class CrackGrowth:
         return np.maximum(k ** self.paris_m - self.threshold_sif_range ** self.paris_m, 0.0)
 
     def arrest_depth(self, stress: float) -> float:
-        """Depth a_th (m) below which a crack does not grow at root stress ``stress`` (MPa): ΔK_eff = ΔK_th
-        (0 when every depth grows, ``inf`` when none below the model's limit does).
+        """Depth a_th (m) below which a crack does not grow at root stress ``stress`` (MPa).
+
+        ΔK_eff = ΔK_th (0 when every depth grows, ``inf`` when none below the model's limit does).
         """
         if self.threshold_sif_range == 0.0:
             return 0.0
@@ -351,8 +359,9 @@ class CrackGrowth:
         return hi
 
     def failure_depth(self, stress: float) -> float:
-        """Depth (m) at which the tooth breaks at root stress ``stress`` (MPa): the smaller of the
-        critical depth and the depth where K_max = K_IC.
+        """Depth (m) at which the tooth breaks at root stress ``stress`` (MPa).
+
+        The smaller of the critical depth and the depth where K_max = K_IC.
         """
         if stress <= 0:
             return self.critical_depth

@@ -55,7 +55,9 @@ _check_declarations()
 
 
 def check_seed_ranges(n_tune: int = 0, n_eval: int = 0, n_train_envs: int = 0) -> None:
-    """``ValueError`` when more tuning episodes or training environments are asked for than their declared
+    """Check that the seeds asked for stay within their declared ranges (else ``ValueError``).
+
+    ``ValueError`` when more tuning episodes or training environments are asked for than their declared
     ranges hold (the seeds would reach the next range).
     """
     v.integer("n_tune", n_tune, lo=0, hi=MAX_TUNE_EPISODES)
@@ -168,7 +170,9 @@ def paired_difference(a, b) -> dict:
 
 
 def tune(entry, env, seeds, progress: bool = False, fit_env=None) -> tuple[dict, list[dict], float]:
-    """Grid search of policy ``entry`` (a :class:`~gearbench.envs.policies.PolicyEntry`) on ``env`` over
+    """Grid search of policy ``entry`` on ``env`` over ``seeds``.
+
+    Grid search of policy ``entry`` (a :class:`~gearbench.envs.policies.PolicyEntry`) on ``env`` over
     ``seeds``: every point of ``entry.param_grid`` is fitted on ``fit_env`` (default ``env``) and run;
     the lowest mean cost per hour wins.  Returns (best params, table of every point, wall time in s).
     """

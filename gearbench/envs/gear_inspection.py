@@ -311,7 +311,9 @@ class GearInspectionEnv(gym.Env):
         return len(self._ops)
 
     def _run(self, op: int, hours: float) -> tuple[bool, float]:
-        """Operate ``hours`` at operating point ``op``: first the peak share of the cycles at the peak
+        """Operate ``hours`` at operating point ``op``; return (failed, hours run).
+
+        Operate ``hours`` at operating point ``op``: first the peak share of the cycles at the peak
         stress, then the rest at the nominal stress.  Returns (failed, hours run).
         """
         cph = self._cph[op]

@@ -90,7 +90,9 @@ class MeasurementSettings:
         v.real("snr_db", self.snr_db)
 
     def simulation(self):
-        """The :class:`gearbench.dynamics.SimulationSettings` of one measurement (noise-free; no accuracy
+        """The :class:`gearbench.dynamics.SimulationSettings` of one measurement.
+
+        The :class:`gearbench.dynamics.SimulationSettings` of one measurement (noise-free; no accuracy
         check: the automatic step is used as validated for these grids).
         """
         from ..dynamics import SimulationSettings
@@ -127,7 +129,9 @@ def clean_signals(system, cracks, settings: MeasurementSettings) -> np.ndarray:
 
 
 def noisy(x: np.ndarray, snr_db: float, z: np.ndarray) -> np.ndarray:
-    """x + σ·z with σ the noise level of ``snr_db`` per record (:func:`gearbench.signals.noise_std`)
+    """Add measurement noise of ``snr_db`` to records x: x + σ·z.
+
+    x + σ·z with σ the noise level of ``snr_db`` per record (:func:`gearbench.signals.noise_std`)
     and z standard-normal samples (n_samples,) or (n_records, n_samples).
     """
     from ..signals import noise_std
@@ -192,8 +196,9 @@ class FeatureBank:
     @staticmethod
     def spec(system, growth, settings: MeasurementSettings, speeds_rpm, loads, n_depths: int,
              n_draws: int, feature_names, seed: int) -> dict:
-        """Everything that determines the bank's content (JSON-ready): the cache key and the metadata
-        stored in (and checked against) the file.
+        """Everything that determines the bank's content (JSON-ready).
+
+        The cache key and the metadata stored in (and checked against) the file.
 
         The simulated signals are identified by the system, the simulation settings' digest (which holds
         ``SIMULATOR_VERSION``), the depth grid and the crack of each depth (scenario, angle, face width,
@@ -220,7 +225,9 @@ class FeatureBank:
     def get(cls, system, growth, settings: MeasurementSettings, speeds_rpm, loads, *, n_depths: int = 53,
             n_draws: int = 128, feature_names=DEFAULT_FEATURES, seed: int = 0,
             cache_dir: str | os.PathLike | None = "cache/envs", progress: bool = True) -> FeatureBank:
-        """The bank for these parameters: from memory, from ``cache_dir`` (metadata and content digest
+        """The bank for these parameters: from memory, from ``cache_dir``, or built.
+
+        The bank for these parameters: from memory, from ``cache_dir`` (metadata and content digest
         checked; a stale, damaged or foreign file is rebuilt), or built (and cached atomically).
         """
         spec = cls.spec(system, growth, settings, speeds_rpm, loads, n_depths, n_draws, feature_names, seed)

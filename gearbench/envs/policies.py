@@ -92,8 +92,10 @@ def register(name: str, factory: Callable[..., Policy], *, param_grid: Sequence[
              model: bool = False, trainer: Callable[..., dict] | None = None, requires: Sequence[str] = (),
              extra: str | None = None, description: str = "", defaults: dict | None = None,
              kind: str | None = None) -> PolicyEntry:
-    """Register policy ``name`` (a plain name: letters, digits, ``_``).  Registering a name again replaces
-    the entry (a plug-in reloaded); see the module doc for the arguments.
+    """Register policy ``name`` (a plain name: letters, digits, ``_``).
+
+    Registering a name again replaces the entry (a plug-in reloaded); see the module doc for the
+    arguments.
     """
     if not isinstance(name, str) or not name.replace("_", "").isalnum() or not name.isascii():
         raise ValueError(f"name = {name!r} is not a plain policy name (letters, digits and _)")
@@ -143,7 +145,9 @@ def get(name: str) -> PolicyEntry:
 
 
 def build(name: str, params: dict | None = None, *, model=None) -> Policy:
-    """A new policy ``name`` with keyword ``params`` (its defaults otherwise); ``model``: the model file of
+    """A new policy ``name`` with keyword ``params``.
+
+    A new policy ``name`` with keyword ``params`` (its defaults otherwise); ``model``: the model file of
     a learned policy.
     """
     entry = get(name)
@@ -174,7 +178,9 @@ def missing_requirements(name: str) -> list[str]:
 
 
 def check_requirements(policy_names: Sequence[str]) -> None:
-    """Raise ``ModuleNotFoundError`` naming the missing modules and the extra to install when one of
+    """Raise ``ModuleNotFoundError`` when a policy of ``policy_names`` needs a missing optional module.
+
+    Raise ``ModuleNotFoundError`` naming the missing modules and the extra to install when one of
     ``policy_names`` needs an optional module that is not installed (call it before any long work).
     """
     problems = []

@@ -50,8 +50,9 @@ def pid_alive(pid: int) -> bool:
 
 
 def is_stale_temporary(name: str) -> bool:
-    """Whether ``name`` is a temporary of a writer that no longer runs (a process of this host
-    that has exited).  Temporaries of live processes and of other hosts are never stale.
+    """Whether ``name`` is a temporary of a writer that no longer runs (a process of this host that has exited).
+
+    Temporaries of live processes and of other hosts are never stale.
     """
     m = _TEMPORARY.match(name)
     if m:
@@ -122,7 +123,9 @@ def sha256_file(path) -> str:
 
 
 def validated_toml(path, model, what: str, table: str | None = None):
-    """Read a TOML file and validate it with the pydantic ``model``; every failure is a ValueError
+    """Read a TOML file and validate it with the pydantic ``model``.
+
+    Read a TOML file and validate it with the pydantic ``model``; every failure is a ValueError
     naming the file and, for invalid content, each offending key (``what``: e.g. "benchmark config").
     ``table``: validate only that top-level table when present.
     """
@@ -186,7 +189,9 @@ def total_memory() -> int:
 
 
 def available_memory() -> int:
-    """Memory available to a new allocation without swapping (Linux ``MemAvailable``; elsewhere the
+    """Memory available to a new allocation without swapping, in bytes.
+
+    Memory available to a new allocation without swapping (Linux ``MemAvailable``; elsewhere the
     physical memory), in bytes.
     """
     try:

@@ -170,9 +170,11 @@ def _depth_and_length_q2(q0_mm: float, face_width_mm: float) -> float:
 
 def along(scenario: str, depth: float, *, face_width: float = 20e-3,
           angle: float = DEFAULT_ANGLE, max_depth: float = PARABOLIC_LENGTH_PROGRESS) -> Crack:
-    """The crack of ``scenario`` at progress ``depth`` (m): the maximum depth q0 for ``uniform``,
-    ``parabolic_depth`` and ``depth_and_length``; for ``parabolic_length`` the progress parameter
-    p with Wc = W·p/``max_depth`` (default the fixed p_full, see module doc).
+    """The crack of ``scenario`` at progress ``depth`` (m).
+
+    The maximum depth q0 for ``uniform``, ``parabolic_depth`` and ``depth_and_length``; for
+    ``parabolic_length`` the progress parameter p with Wc = W·p/``max_depth`` (default the fixed
+    p_full, see module doc).
     """
     v.choice("scenario", scenario, set(SCENARIOS))
     v.non_negative("depth", depth)

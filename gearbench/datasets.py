@@ -152,7 +152,9 @@ class DatasetSpec(BaseModel):
 
     @model_validator(mode="after")
     def _below_nyquist(self):
-        """The highest frequency the standard features look at, the last sideband of the last mesh
+        """Check that the highest frequency of the standard features lies below fs/2 at every speed.
+
+        The highest frequency the standard features look at, the last sideband of the last mesh
         harmonic (n_harmonics·Z + n_sidebands)·f_shaft of :class:`gearbench.features.StandardFeatures`,
         must lie below fs/2 at every speed (so must the mesh frequency itself).
         """
@@ -188,9 +190,11 @@ class DatasetSpec(BaseModel):
         return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
 
     def simulation_settings(self) -> SimulationSettings:
-        """Settings of the noise-free simulation of one shard: ``revolutions`` kept, one more for the random
-        phase (when on) and one dropped transient revolution (the rest of the settings: the simulator's
-        defaults, e.g. the periodic steady state repeated once reached).
+        """Settings of the noise-free simulation of one shard.
+
+        ``revolutions`` kept, one more for the random phase (when on) and one dropped transient
+        revolution (the rest of the settings: the simulator's defaults, e.g. the periodic steady state
+        repeated once reached).
         """
         extra = 1 if self.variability.random_phase else 0
         return SimulationSettings(model=self.model, method=self.method, revolutions=self.revolutions + extra + 1,
@@ -198,8 +202,9 @@ class DatasetSpec(BaseModel):
                                   n_slices=self.n_slices)
 
     def content_hash(self) -> str:
-        """SHA-256 of the canonical spec and the digest of its simulation settings (which holds
-        ``SIMULATOR_VERSION``).
+        """SHA-256 of the canonical spec and the digest of its simulation settings.
+
+        The digest of the simulation settings holds ``SIMULATOR_VERSION``.
         """
         h = hashlib.sha256()
         h.update(self.canonical_json().encode())
@@ -297,8 +302,10 @@ def with_tooth_factors(ms, factors):
 
 
 def shard_cases(spec: DatasetSpec, shard: int):
-    """(system, cracks, labels) of one shard: its unit's gear system at its speed and load, the crack
-    of every (scenario, progress) of the spec (None for progress 0) and the (scenario, progress_mm) labels.
+    """(system, cracks, labels) of one shard.
+
+    Its unit's gear system at its speed and load, the crack of every (scenario, progress) of the spec (None
+    for progress 0) and the (scenario, progress_mm) labels.
     """
     unit_index, speed, load = spec.shards()[shard]
     unit = make_unit(spec, unit_index)
@@ -390,14 +397,18 @@ class DatasetIntegrityError(ValueError):
 
 
 class DatasetStorageError(OSError):
-    """An operating-system error while writing a dataset (read-only folder, full disk), with the
+    """An operating-system error while writing a dataset.
+
+    An operating-system error while writing a dataset (read-only folder, full disk), with the
     path and what to do in its message.
     """
 
 
 @dataclass(frozen=True)
 class Problem:
-    """One bad file or shard: ``where`` is ``"shard 00003"``, ``"manifest.json"``, ``"spec.json"`` or
+    """One bad file or shard of a dataset.
+
+    One bad file or shard: ``where`` is ``"shard 00003"``, ``"manifest.json"``, ``"spec.json"`` or
     ``"recordings.parquet"``.
     """
 
@@ -433,7 +444,9 @@ def repair_command(folder, spec_known: bool = True) -> str:
 
 
 class _Record:
-    """Which files were already hashed: ``verified.json`` maps a file's relative path to its
+    """Which files were already hashed (the verification record ``verified.json``).
+
+    Which files were already hashed: ``verified.json`` maps a file's relative path to its
     (size, mtime_ns, ctime_ns, inode) and the SHA-256 it matched.
 
     A later verification skips hashing a file only when its stat key is unchanged *and* the digest
@@ -541,7 +554,9 @@ class _ShardCheck:
 
 def _verify_shard(folder: Path, spec_hash: str, shard: int, record: _Record, tally: _Tally,
                   expected_index_sha: str | None = None) -> _ShardCheck:
-    """Check shard ``shard`` against its own ``shard.json`` (and that file against the manifest's
+    """Check shard ``shard`` against its own ``shard.json``.
+
+    Check shard ``shard`` against its own ``shard.json`` (and that file against the manifest's
     digest when given): every listed file present with its size and SHA-256, nothing else.
     """
     d = _shard_dir(folder, shard)
@@ -663,7 +678,9 @@ class VerifyReport:
 
 
 def _spec_of(folder: Path, manifest: dict | None, problems: list) -> DatasetSpec | None:
-    """The spec of a dataset folder: from the (verified) manifest, else from ``spec.json`` when its
+    """The spec of a dataset folder, or None (with a problem) when none is usable.
+
+    The spec of a dataset folder: from the (verified) manifest, else from ``spec.json`` when its
     content hash names the folder; None (with a problem) when neither is usable.
     """
     from pydantic import ValidationError
@@ -704,7 +721,9 @@ def _spec_of(folder: Path, manifest: dict | None, problems: list) -> DatasetSpec
 
 
 def verify(folder, *, spec: DatasetSpec | None = None, full: bool = False) -> VerifyReport:
-    """Check every file of a dataset folder against its SHA-256 (``manifest.json`` → ``spec.json``,
+    """Check every file of a dataset folder against its SHA-256.
+
+    Check every file of a dataset folder against its SHA-256 (``manifest.json`` → ``spec.json``,
     ``recordings.parquet`` and each shard's ``shard.json`` → its Zarr chunks and rows table).
 
     full : hash every file; by default a file whose stat key matches the verification record
@@ -760,7 +779,9 @@ def verify(folder, *, spec: DatasetSpec | None = None, full: bool = False) -> Ve
 
 
 def require_dataset_folder(folder) -> Path:
-    """``folder`` as a Path if it looks like a dataset folder (holds spec.json or manifest.json), else a
+    """``folder`` as a Path if it looks like a dataset folder, else a ValueError.
+
+    ``folder`` as a Path if it looks like a dataset folder (holds spec.json or manifest.json), else a
     ValueError saying what to give instead.
     """
     folder = Path(folder)
@@ -771,7 +792,9 @@ def require_dataset_folder(folder) -> Path:
 
 
 def spec_of_folder(folder) -> DatasetSpec:
-    """The spec stored in a dataset folder (its verified manifest, or ``spec.json`` when its hash names
+    """The spec stored in a dataset folder.
+
+    The spec stored in a dataset folder (its verified manifest, or ``spec.json`` when its hash names
     the folder): what ``gearbench dataset build FOLDER`` rebuilds.
     """
     folder = require_dataset_folder(folder)
@@ -789,10 +812,12 @@ def spec_of_folder(folder) -> DatasetSpec:
 
 # -- sizes ---------------------------------------------------------------------------------------
 def estimate_bytes(spec: DatasetSpec) -> int:
-    """Upper estimate of a built dataset's disk usage (bytes): each shard's float32 samples rounded up
-    to whole 4 KiB blocks (zstd saves about 15 % on noisy signals, not counted), 128 bytes of table
-    rows per recording (shard table and ``recordings.parquet``), 32 KiB of tables, metadata and
-    folders per shard and 64 KiB for the dataset's own files.
+    """Upper estimate of a built dataset's disk usage (bytes).
+
+    Each shard's float32 samples rounded up to whole 4 KiB blocks (zstd saves about 15 % on noisy
+    signals, not counted), 128 bytes of table rows per recording (shard table and
+    ``recordings.parquet``), 32 KiB of tables, metadata and folders per shard and 64 KiB for the
+    dataset's own files.
     """
     block = 4096
     total = 0
@@ -812,9 +837,10 @@ def _size(n: float) -> str:
 
 
 def max_dataset_bytes(root) -> tuple[int, str]:
-    """The size limit of a new dataset under ``root`` (bytes) and where it comes from: the
-    ``GEARBENCH_DATASET_MAX_GB`` environment variable, else a quarter of the free disk at ``root``
-    or of the physical memory, the smaller.
+    """The size limit of a new dataset under ``root`` (bytes) and where it comes from.
+
+    The ``GEARBENCH_DATASET_MAX_GB`` environment variable, else a quarter of the free disk at
+    ``root`` or of the physical memory, the smaller.
     """
     env = os.environ.get(MAX_GB_ENV)
     if env is not None:
@@ -831,7 +857,9 @@ def max_dataset_bytes(root) -> tuple[int, str]:
 
 
 def check_size(spec: DatasetSpec, root, max_bytes: float | None = None) -> int:
-    """Refuse (ValueError with the estimate) a dataset whose :func:`estimate_bytes` exceeds the limit:
+    """Refuse a dataset whose :func:`estimate_bytes` exceeds the limit; return the estimate.
+
+    Refuse (ValueError with the estimate) a dataset whose :func:`estimate_bytes` exceeds the limit:
     ``max_bytes``, else :func:`max_dataset_bytes`.  Returns the estimate.
     """
     est = estimate_bytes(spec)
@@ -852,7 +880,9 @@ def check_size(spec: DatasetSpec, root, max_bytes: float | None = None) -> int:
 
 # -- writing ------------------------------------------------------------------------------------
 def _write_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec_hash: str) -> str:
-    """Write one shard atomically (:func:`_stage_shard`, then :func:`_install_shard`); returns the
+    """Write one shard atomically; return the SHA-256 of the decoded signals.
+
+    Write one shard atomically (:func:`_stage_shard`, then :func:`_install_shard`); returns the
     SHA-256 of the decoded signals.
     """
     tmp, index_bytes = _stage_shard(folder, shard, signals, rows, spec_hash)
@@ -865,9 +895,10 @@ def _write_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec
 
 
 def _stage_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec_hash: str) -> tuple[Path, bytes]:
-    """Write a complete shard into a temporary folder of this process: Zarr signals (read back and
-    checked), the rows table and ``shard.json`` (size and SHA-256 of every file).  Returns the
-    temporary folder and the bytes of its ``shard.json``.
+    """Write a complete shard into a temporary folder of this process.
+
+    Zarr signals (read back and checked), the rows table and ``shard.json`` (size and SHA-256 of
+    every file).  Returns the temporary folder and the bytes of its ``shard.json``.
     """
     import pandas as pd
     import zarr
@@ -899,10 +930,11 @@ def _stage_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec
 
 
 def _install_shard(tmp: Path, final: Path, index_bytes: bytes, spec_hash: str) -> None:
-    """Rename the finished shard ``tmp`` onto ``final``.  When another writer got there first (the
-    rename fails on a non-empty folder), its shard is kept if it is identical to ours and verifies
-    (shards are pure functions of the spec, so it should be); a damaged one is moved aside and
-    replaced.
+    """Rename the finished shard ``tmp`` onto ``final``.
+
+    When another writer got there first (the rename fails on a non-empty folder), its shard is kept
+    if it is identical to ours and verifies (shards are pure functions of the spec, so it should
+    be); a damaged one is moved aside and replaced.
     """
     shard = int(final.name)
     for _attempt in range(10):
@@ -930,8 +962,10 @@ def _same_shard(final: Path, shard: int, index_bytes: bytes, spec_hash: str) -> 
 
 
 def _discard(path: Path) -> None:
-    """Remove a file or folder so that its name is free at once: a folder is first renamed to a
-    temporary of this process (deleted next), so no reader sees it half-deleted.
+    """Remove a file or folder so that its name is free at once.
+
+    A folder is first renamed to a temporary of this process (deleted next), so no reader sees it
+    half-deleted.
     """
     try:
         if path.is_dir() and not path.is_symlink():
@@ -1117,7 +1151,9 @@ def _run_builds(spec_json, folder, todo, n_total, workers, scheduler, client, pr
 
 
 class _WorkersDidNotStart(RuntimeError):
-    """The spawned worker processes died before finishing any shard (typically: the calling script is re-run
+    """The spawned worker processes died before finishing any shard.
+
+    The spawned worker processes died before finishing any shard (typically: the calling script is re-run
     by every spawned worker because it has no ``if __name__ == "__main__":`` guard, or it is read from stdin).
     """
 
@@ -1182,7 +1218,9 @@ def _read_verified(path: Path, size: int, sha: str) -> bytes:
 
 
 def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
-    """Write ``recordings.parquet`` and ``manifest.json`` from shards that verify (each rows table
+    """Write ``recordings.parquet`` and ``manifest.json`` from shards that verify.
+
+    Write ``recordings.parquet`` and ``manifest.json`` from shards that verify (each rows table
     read, checked against its digest and parsed from the same bytes).
     """
     import pandas as pd
@@ -1234,8 +1272,9 @@ def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
 # -- reading ------------------------------------------------------------------------------------
 @dataclass
 class Dataset:
-    """A built, verified dataset: metadata table and signals loaded on demand (checked against their
-    digests as they are read).
+    """A built, verified dataset.
+
+    Metadata table and signals loaded on demand (checked against their digests as they are read).
     """
 
     spec: DatasetSpec
@@ -1246,7 +1285,9 @@ class Dataset:
 
     @classmethod
     def open(cls, folder, *, full: bool = False) -> Dataset:
-        """Open a finished dataset after :func:`verify` (``full``: hash every file, ignoring the
+        """Open a finished dataset after :func:`verify`.
+
+        Open a finished dataset after :func:`verify` (``full``: hash every file, ignoring the
         verification record); a damaged one raises :class:`DatasetIntegrityError` naming each bad
         shard or file and the repair command.
         """
@@ -1271,7 +1312,9 @@ class Dataset:
 
     @property
     def digest(self) -> str:
-        """Content digest of the finished dataset: SHA-256 of its manifest (which names the spec hash and
+        """Content digest of the finished dataset: SHA-256 of its manifest.
+
+        Content digest of the finished dataset: SHA-256 of its manifest (which names the spec hash and
         the SHA-256 of every file).  Derived caches (feature tables, residual caches) are keyed by it.
         """
         return self._digest
@@ -1281,7 +1324,9 @@ class Dataset:
                                      repair_command(self.folder))
 
     def shard_signals(self, shard: int) -> np.ndarray:
-        """float32 signals (records × samples) of one shard, decoded and checked against the
+        """float32 signals (records × samples) of one shard, checked against the manifest's digest.
+
+        float32 signals (records × samples) of one shard, decoded and checked against the
         manifest's digest; the Zarr metadata is checked (float32, codecs bytes + zstd only) before
         anything is decoded.
         """

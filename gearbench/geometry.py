@@ -162,7 +162,9 @@ class Gear:
 
     @property
     def root_half_angle(self) -> float:
-        """θ_root = x_c/r: half the angle the tooth spans on the root circle, where its fillets meet the
+        """θ_root = x_c/r: half the angle the tooth spans on the root circle (rad).
+
+        θ_root = x_c/r: half the angle the tooth spans on the root circle, where its fillets meet the
         root circle (rad).
         """
         return self._cutter_round()[0] / self.pitch_radius

@@ -22,8 +22,9 @@ from scipy.optimize import brentq
 
 
 def angle_form_healthy(gear, alpha1, E, nu):
-    """Bending, shear, axial compliances (m/N, whole width) of a healthy tooth fixed at the base
-    circle: the angle form of Yang & Lin / Tian (seed-facts section 3).
+    """Bending, shear, axial compliances (m/N, whole width) of a healthy tooth fixed at the base circle.
+
+    The angle form of Yang & Lin / Tian (seed-facts section 3).
     """
     a2 = gear.base_half_angle
     W = gear.face_width
@@ -109,7 +110,9 @@ class XFormTooth:
 
 
 def dop853_reference(prob, case=0, rtol=1e-10):
-    """DOP853 between the mesh events (each piece on its stiffness segment, so that no jump of Km or
+    """DOP853 reference solution between the mesh events; all states at the kept output samples.
+
+    DOP853 between the mesh events (each piece on its stiffness segment, so that no jump of Km or
     of the friction weights falls inside a step); all states at the kept output samples.
 
     With ``prob.angle_feedback`` the events move with θp: the pieces are then the nominal ones and

@@ -52,8 +52,10 @@ def harmonic_label(harmonic) -> str:
 
 
 def check_harmonic(harmonic, points_per_rev: int, n_teeth: int, half_band) -> tuple[object, int]:
-    """(harmonic, half band B) validated: h >= 1 or "dominant"; B default (Z − 1)//2; the band of h
-    (of the fundamental for "dominant") below Nyquist.
+    """(harmonic, half band B) validated.
+
+    h >= 1 or "dominant"; B default (Z − 1)//2; the band of h (of the fundamental for "dominant")
+    below Nyquist.
     """
     b = default_half_band(n_teeth) if half_band is None else half_band
     if isinstance(harmonic, str):
@@ -85,7 +87,9 @@ def dominant_harmonic(tsa_spectrum: np.ndarray, points_per_rev: int, n_teeth: in
 
 def demodulation_features(tsa_spectrum: np.ndarray, points_per_rev: int, n_teeth: int, harmonic,
                           half_band: int) -> dict:
-    """{output: (n_records,)} of the table in the module docstring, from the rfft of the TSA
+    """{output: (n_records,)} of the table in the module docstring, from the rfft of the TSA.
+
+    {output: (n_records,)} of the table in the module docstring, from the rfft of the TSA
     (``harmonic``: h, or "dominant" for each record's dominant mesh harmonic).
     """
     if harmonic != "dominant":
@@ -126,10 +130,10 @@ class _Demod(SynchronousMixin, SignalFeature):
 
 
 class NarrowbandDemodulation(_Demod):
-    """Amplitude/phase demodulation indicators of the TSA around mesh harmonic ``harmonic``
-    (see the module docstring).  Parameters: fs (Hz), shaft_frequency (Hz) or samples_per_rev,
-    n_teeth, harmonic (h >= 1 or "dominant"), half_band (B orders, default (Z − 1)//2; c + B below
-    Nyquist).
+    """Amplitude/phase demodulation indicators of the TSA around mesh harmonic ``harmonic`` (see the module docstring).
+
+    Parameters: fs (Hz), shaft_frequency (Hz) or samples_per_rev, n_teeth, harmonic (h >= 1 or
+    "dominant"), half_band (B orders, default (Z − 1)//2; c + B below Nyquist).
     """
 
     def _names(self):
@@ -141,7 +145,9 @@ class NarrowbandDemodulation(_Demod):
 
 
 class NB4(_Demod):
-    """NB4 = m4(a) / M̃2(a)² of the envelope a of the TSA band-passed around mesh harmonic h
+    """NB4: normalised kurtosis of the envelope of the TSA band-passed around a mesh harmonic.
+
+    NB4 = m4(a) / M̃2(a)² of the envelope a of the TSA band-passed around mesh harmonic h
     (Zakrajsek, Townsend & Decker 1993); M̃2 = mean envelope variance of the records with label 0
     (healthy) given to ``fit`` (all when ``y`` is None), fitted ``baseline_m2_``.  With
     ``harmonic="dominant"`` each record uses its dominant harmonic (fit on one machine and speed).

@@ -39,7 +39,9 @@ def kurtogram_features(x: np.ndarray, fs: float, n_levels: int, spectrum: np.nda
 
 def envelope_order_features(x: np.ndarray, fs: float, shaft_frequency: float, n_orders: int, f_lo, f_hi,
                             spectrum: np.ndarray | None = None) -> np.ndarray:
-    """(n_records, n_orders): SES(k·f_shaft) / mean(|z|²), z the analytic signal of band [f_lo, f_hi)
+    """(n_records, n_orders): normalised squared-envelope spectrum at the shaft orders.
+
+    (n_records, n_orders): SES(k·f_shaft) / mean(|z|²), z the analytic signal of band [f_lo, f_hi)
     of each record (``f_lo``, ``f_hi`` scalars or one per record).
     """
     n = x.shape[1]
@@ -51,8 +53,9 @@ def envelope_order_features(x: np.ndarray, fs: float, shaft_frequency: float, n_
 
 
 class KurtogramFeatures(SignalFeature):
-    """Best band of the fast kurtogram of each record (module docstring).  Parameters: fs (Hz),
-    n_levels (finest level; each finest band needs >= 4 DFT bins).
+    """Best band of the fast kurtogram of each record (module docstring).
+
+    Parameters: fs (Hz), n_levels (finest level; each finest band needs >= 4 DFT bins).
     """
 
     def __init__(self, fs=50e3, n_levels=4):
@@ -73,6 +76,7 @@ class KurtogramFeatures(SignalFeature):
 
 class EnvelopeSpectrum(SignalFeature):
     """Squared-envelope spectrum at the first ``n_orders`` shaft orders (module docstring).
+
     Parameters: fs (Hz), shaft_frequency (Hz), n_orders (>= 1), band ("kurtogram", None for the
     whole spectrum, or (f_lo, f_hi) Hz), n_levels (of the kurtogram).
     """

@@ -19,7 +19,9 @@ from ..signals.spectrum import amplitude_spectrum
 
 
 def bin_reader(freqs_hz, n: int, fs: float):
-    """Function reading A at ``freqs_hz`` from amplitude spectra (…, n//2+1): exact bin when f·n/fs
+    """Function reading the amplitude A at ``freqs_hz`` from amplitude spectra (…, n//2+1).
+
+    Function reading A at ``freqs_hz`` from amplitude spectra (…, n//2+1): exact bin when f·n/fs
     is an integer (to 1e-6), else the larger of the two neighbouring bins; NaN above Nyquist.
     """
     fb = np.asarray(freqs_hz, dtype=np.float64) * n / fs
@@ -41,7 +43,9 @@ def bin_reader(freqs_hz, n: int, fs: float):
 
 def sideband_amplitudes(x: np.ndarray, fs: float, shaft_frequency: float, n_teeth: int,
                         n_harmonics: int, n_sidebands: int, spectrum: np.ndarray | None = None):
-    """Sideband amplitudes (n_records, n_harmonics, 2·n_sidebands) ordered −K..−1, +1..+K, and the
+    """Sideband amplitudes and mesh-harmonic amplitudes of amplitude spectra.
+
+    Sideband amplitudes (n_records, n_harmonics, 2·n_sidebands) ordered −K..−1, +1..+K, and the
     mesh-harmonic amplitudes (n_records, n_harmonics).
     """
     n = x.shape[-1]

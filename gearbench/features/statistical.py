@@ -47,9 +47,11 @@ from .base import SIGNALS, SignalFeature, SynchronousMixin, synchronous_signals
 
 
 class _Statistic(SynchronousMixin, SignalFeature):
-    """One statistic of one signal of each record.  Parameters: ``signal`` (raw, tsa, difference,
-    residual), ``fs`` (Hz), ``shaft_frequency`` (Hz) or ``samples_per_rev``, ``n_teeth``,
-    ``n_sidebands`` and ``shaft_orders`` (of the regular signal).
+    """One statistic of one signal of each record.
+
+    Parameters: ``signal`` (raw, tsa, difference, residual), ``fs`` (Hz), ``shaft_frequency`` (Hz)
+    or ``samples_per_rev``, ``n_teeth``, ``n_sidebands`` and ``shaft_orders`` (of the regular
+    signal).
     """
 
     name = ""
@@ -121,7 +123,9 @@ def fm0_from(tsa_sig, tsa_amp, n_teeth, n_harmonics=None):
 
 
 class FM0(_Statistic):
-    """FM0 = PP(s) / Σ_{h=1}^{H} A_s(h·Z) of the TSA s (H = ``n_harmonics``, all mesh harmonics
+    """FM0: peak-to-peak of the TSA over the sum of its mesh-harmonic amplitudes.
+
+    FM0 = PP(s) / Σ_{h=1}^{H} A_s(h·Z) of the TSA s (H = ``n_harmonics``, all mesh harmonics
     below the Nyquist order by default).
     """
 
@@ -181,7 +185,9 @@ def healthy_rows(y, n: int) -> np.ndarray:
 
 
 class NA4Star(_Statistic):
-    """NA4* = m4(r) / M̃2², M̃2 the mean residual variance of a healthy baseline (Decker, Handschuh &
+    """NA4*: kurtosis of the residual normalised by the variance of a healthy baseline.
+
+    NA4* = m4(r) / M̃2², M̃2 the mean residual variance of a healthy baseline (Decker, Handschuh &
     Zakrajsek 1994, NASA TM-106553): ``fit(X, y)`` takes the baseline from the records with label 0
     (healthy) of the training set, all of X when ``y`` is None; fitted ``baseline_m2_``.  Unlike
     NA4's running average over the recordings of a run, the baseline is fixed once fitted (fit one
@@ -213,7 +219,9 @@ def energy_operator_kurtosis(x, circular: bool) -> np.ndarray:
 
 
 class EnergyOperator(_Statistic):
-    """EOP = kurtosis m4/m2² of ψ[x](n) = x(n)² − x(n−1)x(n+1) (Teager–Kaiser energy operator,
+    """EOP: kurtosis of the Teager–Kaiser energy operator of the signal.
+
+    EOP = kurtosis m4/m2² of ψ[x](n) = x(n)² − x(n−1)x(n+1) (Teager–Kaiser energy operator,
     :func:`gearbench.signals.teager_kaiser`; Ma 1995, Lebold et al. 2000).  Synchronous signals
     (TSA, difference, residual: one revolution, periodic) are processed circularly.
     """
@@ -226,7 +234,9 @@ class EnergyOperator(_Statistic):
 
 
 class EnergyRatio(_Statistic):
-    """ER = rms(d) / rms(y_regular − mean): energy of the difference signal against the regular
+    """ER: energy of the difference signal against the regular meshing components.
+
+    ER = rms(d) / rms(y_regular − mean): energy of the difference signal against the regular
     meshing components (mesh harmonics, ±n_sidebands sidebands and shaft_orders).
     """
 

@@ -66,9 +66,11 @@ METHODS = ("fft", "zoom", "pencil")
 
 @dataclass(frozen=True)
 class ContactSegments:
-    """Blocks of one revolution.  ``edges`` (n_blocks+1,) fractions of a revolution from 0 to 1;
-    ``kind[i]`` "double"/"single" (or "block" for user edges); ``cycle[i]`` the mesh cycle index
-    (the tooth that entered mesh at its start); ``cracked[i]`` True if pinion tooth 0 is in contact.
+    """Blocks of one revolution.
+
+    ``edges`` (n_blocks+1,) fractions of a revolution from 0 to 1; ``kind[i]`` "double"/"single" (or
+    "block" for user edges); ``cycle[i]`` the mesh cycle index (the tooth that entered mesh at its
+    start); ``cracked[i]`` True if pinion tooth 0 is in contact.
     """
 
     edges: np.ndarray
@@ -103,7 +105,9 @@ def contact_segments(contact_ratio: float = 1.63, n_teeth: int = 25) -> ContactS
 
 
 def segments_from_edges(edges, samples_per_rev: int | None = None) -> ContactSegments:
-    """User block edges: fractions of a revolution in [0, 1] (floats), or, with ``samples_per_rev``,
+    """User block edges, validated.
+
+    User block edges: fractions of a revolution in [0, 1] (floats), or, with ``samples_per_rev``,
     sample indices; strictly increasing.
     """
     e = np.asarray(edges, dtype=np.float64)

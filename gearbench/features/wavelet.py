@@ -15,9 +15,10 @@ from .base import SIGNALS, SignalFeature, SynchronousMixin, synchronous_signals
 
 
 class WaveletPacketEnergy(SynchronousMixin, SignalFeature):
-    """Relative wavelet-packet energies (module docstring).  Parameters: signal (raw, tsa,
-    difference, residual), fs (Hz), shaft_frequency (Hz) or samples_per_rev, n_teeth, wavelet
-    (a PyWavelets discrete wavelet), level (>= 1).
+    """Relative wavelet-packet energies (module docstring).
+
+    Parameters: signal (raw, tsa, difference, residual), fs (Hz), shaft_frequency (Hz) or
+    samples_per_rev, n_teeth, wavelet (a PyWavelets discrete wavelet), level (>= 1).
     """
 
     def __init__(self, signal="residual", *, fs=None, shaft_frequency=None, samples_per_rev=None, n_teeth=None,

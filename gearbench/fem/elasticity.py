@@ -1,5 +1,6 @@
-"""Linear elasticity on a triangle mesh with quadratic elements (scikit-fem): assemble once, factorise
-once, solve for many load cases.
+"""Linear elasticity on a triangle mesh with quadratic elements (scikit-fem).
+
+Assemble once, factorise once, solve for many load cases.
 
 Plane strain (ε_zz = 0): Lamé λ = Eν/((1 + ν)(1 − 2ν)), μ = E/(2(1 + ν)).  Plane stress (σ_zz = 0):
 λ* = 2λμ/(λ + 2μ) = Eν/(1 − ν²), μ unchanged.  Everything is per metre of thickness: a force in N/m,
@@ -55,7 +56,9 @@ class ElasticModel:
     @classmethod
     def build(cls, tri: TriMesh, youngs_modulus: float, poisson_ratio: float, plane: str,
               fixed_boundary=None, fixed_dofs=None, order: int = 2) -> ElasticModel:
-        """Assemble K, fix the dofs of the boundary facets whose midpoints (2, n) satisfy
+        """Assemble K, fix the boundary dofs and factorise K_ff (SuperLU).
+
+        Assemble K, fix the dofs of the boundary facets whose midpoints (2, n) satisfy
         ``fixed_boundary`` (callable → bool mask) and the ``fixed_dofs``, factorise K_ff (SuperLU).
         """
         skfem = _skfem()
@@ -86,7 +89,9 @@ class ElasticModel:
         return obj
 
     def solve(self, loads, prescribed=None):
-        """Displacements (n_dofs, n_loads) for load vectors (n_dofs, n_loads); ``prescribed`` values of
+        """Displacements (n_dofs, n_loads) for load vectors (n_dofs, n_loads).
+
+        Displacements (n_dofs, n_loads) for load vectors (n_dofs, n_loads); ``prescribed`` values of
         the fixed dofs (default zero).
         """
         f = np.asarray(loads, dtype=float)

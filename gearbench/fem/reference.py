@@ -1,5 +1,6 @@
-"""Cached FEM reference results (``data/fem/*.json``): written by ``experiments/fem_reference.py``,
-read without the ``fem`` extra (NumPy and JSON only).
+"""Cached FEM reference results (``data/fem/*.json``).
+
+Written by ``experiments/fem_reference.py``, read without the ``fem`` extra (NumPy and JSON only).
 
 A file holds, for one gear set, the tooth compliances of the pinion (healthy and cracked) and of
 the gear at the same contact points, for plane strain (the reference) and plane stress, with the

@@ -116,8 +116,9 @@ class ToothCompliance:
 
 
 def crack_segment(gear: Gear, crack: Crack, start_radius: float):
-    """(mouth, tip) of the crack in the tooth frame (m): from the +h fillet point at ``start_radius``
-    along (−sin αc, cos αc), length q0.
+    """(mouth, tip) of the crack in the tooth frame (m).
+
+    From the +h fillet point at ``start_radius`` along (−sin αc, cos αc), length q0.
     """
     fil, _ = flank(gear)
     r = np.hypot(fil[:, 0], fil[:, 1])
@@ -136,7 +137,9 @@ def crack_segment(gear: Gear, crack: Crack, start_radius: float):
 
 
 def hertz_half_width(force_per_width, radius_1, radius_2, youngs_modulus, poisson_ratio):
-    """Half width b = √(4·F'·R/(π·E*)) of the contact of two cylinders (plane strain, same material),
+    """Half width b (m) of the Hertz contact of two cylinders.
+
+    Half width b = √(4·F'·R/(π·E*)) of the contact of two cylinders (plane strain, same material),
     1/R = 1/R1 + 1/R2, 1/E* = 2(1 − ν²)/E (Johnson, Contact Mechanics, 1985, eq. 4.43).
     """
     rr = radius_1 * radius_2 / (radius_1 + radius_2)
@@ -288,7 +291,9 @@ def tooth_compliance(system: GearSystem, member: str = "pinion", s=None, crack: 
 
 
 def _crack_constraints(tri, model: ElasticModel, crack_xy):
-    """Sparse B (n_pairs, n_dofs): B·u = normal opening of each pair of coincident crack-face nodes
+    """Sparse B (n_pairs, n_dofs): the normal opening of each pair of coincident crack-face nodes.
+
+    Sparse B (n_pairs, n_dofs): B·u = normal opening of each pair of coincident crack-face nodes
     (vertices and the mid-side nodes of the crack edges; the tip is shared), the normal pointing
     from the − face to the + face.
     """
@@ -343,7 +348,9 @@ def _crack_contact(model: ElasticModel, b_mat, u):
 
 
 def _lcp(g, g0, max_iter: int = 500):
-    """λ ≥ 0 with w = g0 + G·λ ≥ 0 and λ·w = 0 (G symmetric positive definite): active-set iteration
+    """Solve the linear complementarity problem λ ≥ 0, w = g0 + G·λ ≥ 0, λ·w = 0 by active sets.
+
+    λ ≥ 0 with w = g0 + G·λ ≥ 0 and λ·w = 0 (G symmetric positive definite): active-set iteration
     (Kunisch & Rendl's primal–dual active set, finite for an M-matrix and in practice here).
     """
     n = g0.size

@@ -66,8 +66,9 @@ def check_band(points_per_rev: int, carrier_order: int, half_band: int) -> tuple
 
 
 def complex_envelope(spectrum: np.ndarray, n: int, carrier_order: int, half_band: int) -> np.ndarray:
-    """Complex envelope e (…, n) from an rfft ``spectrum`` (…, n//2+1) of records of n points:
-    orders c−B..c+B shifted to −B..B, positive orders doubled (step 2 of the module docstring).
+    """Complex envelope e (…, n) from an rfft ``spectrum`` (…, n//2+1) of records of n points.
+
+    Orders c−B..c+B shifted to −B..B, positive orders doubled (step 2 of the module docstring).
     """
     c, b = carrier_order, half_band
     full = np.zeros((*spectrum.shape[:-1], n), dtype=np.complex128)
@@ -94,7 +95,9 @@ def demodulate_envelope(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 def narrowband_demodulation(s, carrier_order: int, half_band: int) -> Demodulated:
-    """Amplitude and phase modulation of the synchronous record(s) ``s`` (n_records, P) or (P,)
+    """Amplitude and phase modulation of the synchronous record(s) ``s`` around order ``carrier_order``.
+
+    Amplitude and phase modulation of the synchronous record(s) ``s`` (n_records, P) or (P,)
     around order ``carrier_order`` (= h·Z) within ±``half_band`` orders (see the module docstring).
 
     ``s`` holds exactly one revolution per row (a TSA); orders are DFT bins.

@@ -41,7 +41,9 @@ EMPTY_BAND = 1e-20
 
 
 def spectral_kurtosis(x, fs: float, nperseg: int = 256) -> tuple[np.ndarray, np.ndarray]:
-    """(frequencies (Hz), SK (n_records, n_freq) or (n_freq,)) from the STFT (Hann window, 3/4
+    """Spectral kurtosis from the STFT: (frequencies (Hz), SK).
+
+    (frequencies (Hz), SK (n_records, n_freq) or (n_freq,)) from the STFT (Hann window, 3/4
     overlap, ``nperseg`` samples): SK(f) = ⟨|X(t,f)|⁴⟩_t / ⟨|X(t,f)|²⟩_t² − 2 (Antoni 2006, eq. 9
     without the finite-sample correction).  NaN at frequencies with no energy (DC after the mean).
     """
@@ -60,7 +62,7 @@ def spectral_kurtosis(x, fs: float, nperseg: int = 256) -> tuple[np.ndarray, np.
 
 
 def kurtogram_grid(n_levels: int) -> list[tuple[float, int]]:
-    """(level, number of bands) of the 1/3-binary grid: (0, 1), (1, 2), (1.6, 3), (2, 4), (2.6, 6), …"""
+    """(level, number of bands) of the 1/3-binary grid: (0, 1), (1, 2), (1.6, 3), (2, 4), (2.6, 6) and so on."""
     n_levels = v.integer("n_levels", n_levels, lo=0)
     grid = [(0.0, 1)]
     for k in range(1, n_levels + 1):
@@ -72,9 +74,10 @@ def kurtogram_grid(n_levels: int) -> list[tuple[float, int]]:
 
 @dataclass(frozen=True)
 class Kurtogram:
-    """SK of every band of the grid.  ``kurtosis`` (n_records, n_rows, max_bands), NaN past a row's
-    bands and in an empty band (power below ``EMPTY_BAND`` × that of its level); ``levels`` and
-    ``n_bands`` (n_rows,); ``fs`` (Hz).
+    """SK of every band of the grid.
+
+    ``kurtosis`` (n_records, n_rows, max_bands), NaN past a row's bands and in an empty band (power
+    below ``EMPTY_BAND`` × that of its level); ``levels`` and ``n_bands`` (n_rows,); ``fs`` (Hz).
     """
 
     kurtosis: np.ndarray
@@ -88,8 +91,10 @@ class Kurtogram:
         return np.asarray(band) * width, (np.asarray(band) + 1) * width
 
     def best(self) -> dict:
-        """Band of the largest SK of each record: {"kurtosis", "level", "f_lo", "f_hi", "centre"}
-        (arrays (n_records,); NaN for a record without a finite SK).
+        """Band of the largest SK of each record.
+
+        {"kurtosis", "level", "f_lo", "f_hi", "centre"} (arrays (n_records,); NaN for a record
+        without a finite SK).
         """
         k = self.kurtosis.reshape(self.kurtosis.shape[0], -1)
         ok = np.isfinite(k).any(axis=1)
@@ -108,6 +113,7 @@ def max_levels(n_samples: int) -> int:
 
 def kurtogram(x, fs: float, n_levels: int = 4, *, spectrum: np.ndarray | None = None) -> Kurtogram:
     """Fast kurtogram of x (n,) or (n_records, n) on levels 0 … ``n_levels`` (module docstring).
+
     ``spectrum``: rfft of the records, if already computed (the mean is ignored either way).
     """
     from scipy.fft import next_fast_len

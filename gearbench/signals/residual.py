@@ -67,7 +67,9 @@ def subtract_reference(x, reference, *, max_shift: int = 0) -> np.ndarray:
 
 def order_mask(n_samples: int, n_revs: int, n_teeth: int, *, mesh: bool = True, n_sidebands: int = 0,
                shaft_orders=(), dc: bool = False) -> np.ndarray:
-    """Boolean mask over the rfft bins of a record of ``n_revs`` revolutions (bin b = order b/n_revs)
+    """Boolean mask over the rfft bins of the regular meshing components of a record.
+
+    Boolean mask over the rfft bins of a record of ``n_revs`` revolutions (bin b = order b/n_revs)
     selecting: the mean (``dc``), the ``shaft_orders``, the mesh harmonics k·Z (``mesh``) and their
     sidebands k·Z ± m for m = 1..n_sidebands, all up to the Nyquist order.
     """
@@ -207,7 +209,9 @@ def ar_residual(x, a, *, mode: str = "valid") -> np.ndarray:
 
 
 def ljung_box(e, lags: int = 20):
-    """Ljung–Box portmanteau statistic Q = N(N+2) Σ_{k=1}^{h} ρ_k² / (N − k) and its p-value
+    """Ljung–Box portmanteau statistic Q and its p-value.
+
+    Ljung–Box portmanteau statistic Q = N(N+2) Σ_{k=1}^{h} ρ_k² / (N − k) and its p-value
     against χ²(h) (white noise gives Q ≈ h).  ρ_k: normalised autocorrelation of the mean-removed
     record.  Returns (Q, p) arrays of shape (n_records,) (scalars for 1-D input).
     """
@@ -240,9 +244,11 @@ except ModuleNotFoundError:  # pragma: no cover
 
 
 class ARResidual(*_BASES):
-    """AR residual as a scikit-learn transformer: ``fit`` on healthy records (rows of X, one shared
-    Burg model of order ``order``), ``transform`` returns the prediction error e (n_records,
-    n_samples − order) (``mode="valid"``) or (n_records, n_samples) (``mode="same"``).
+    """AR residual as a scikit-learn transformer.
+
+    ``fit`` on healthy records (rows of X, one shared Burg model of order ``order``), ``transform``
+    returns the prediction error e (n_records, n_samples − order) (``mode="valid"``) or (n_records,
+    n_samples) (``mode="same"``).
 
     Fitted attributes: ``coef_`` (order+1,), prediction polynomial; ``noise_variance_`` (σ²);
     ``n_features_in_``.

@@ -31,8 +31,9 @@ METHODS = ("linear", "cubic")
 
 
 def check_angle(angle, n_samples: int, n_records: int) -> tuple[np.ndarray, bool]:
-    """Validate a tachometer angle: shape (n_samples,) shared or (n_records, n_samples), finite,
-    strictly increasing.  Returns it as a 2-D float64 array and whether it is shared.
+    """Validate a tachometer angle: shape (n_samples,) shared or (n_records, n_samples), finite, strictly increasing.
+
+    Returns it as a 2-D float64 array and whether it is shared.
     """
     a, shared = as_records("angle", angle)
     if a.shape[1] != n_samples or (not shared and a.shape[0] != n_records):

@@ -26,7 +26,8 @@ def frequency_order(level: int) -> np.ndarray:
 
 def wavelet_packet_energies(x, wavelet: str = "db4", level: int = 3, mode: str = "periodization",
                             relative: bool = True) -> np.ndarray:
-    """Energies Σ c² of the 2^``level`` wavelet-packet nodes of each record, in frequency order:
+    """Energies Σ c² of the 2^``level`` wavelet-packet nodes of each record, in frequency order.
+
     (n_records, 2^level) or (2^level,); divided by their sum when ``relative``.
     """
     import pywt

@@ -1,6 +1,4 @@
-"""Time-varying mesh stiffness by the potential energy method (see :mod:`.tooth`, :mod:`.fillet`,
-:mod:`.mesh`).
-"""
+"""Time-varying mesh stiffness by the potential energy method (see :mod:`.tooth`, :mod:`.fillet`, :mod:`.mesh`)."""
 
 from .fillet import fillet_compliance, hertz_compliance, sainsot_coefficient
 from .mesh import METHODS, MeshGrid, MeshStiffness, mesh_stiffness

@@ -148,9 +148,10 @@ class MeshGrid:
 
     # -- the interpolant ------------------------------------------------------------------------
     def coefficients(self, values) -> np.ndarray:
-        """Spline coefficients (..., n_cells_total, DEGREE + 1) of node values (..., n_nodes), each
-        segment on its own.  Segments whose values equal those of the first entry along the first axis
-        (the cases: every mesh cycle the crack does not touch) are fitted once and copied.
+        """Spline coefficients (..., n_cells_total, DEGREE + 1) of node values (..., n_nodes), each segment on its own.
+
+        Segments whose values equal those of the first entry along the first axis (the cases: every
+        mesh cycle the crack does not touch) are fitted once and copied.
         """
         values = np.asarray(values, dtype=float)
         lead = values.shape[:-1]
@@ -173,7 +174,9 @@ class MeshGrid:
         return out.reshape(*lead, -1, spline.DEGREE + 1)
 
     def evaluate(self, coef, angle, segment=None) -> np.ndarray:
-        """Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef`` (..., n_cells,
+        """Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef``.
+
+        Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef`` (..., n_cells,
         DEGREE + 1); ``segment`` forces the segment of each angle (one-sided values at breakpoints).
         """
         angle = np.atleast_1d(np.asarray(angle, dtype=float))
@@ -260,7 +263,9 @@ class MeshStiffness:
         return np.any(self.active & (self.tooth == 0), axis=1)
 
     def km_at(self, angle, case: int = 0) -> np.ndarray:
-        """Km (N/m) at pinion angles ``angle`` (rad) from the spline between the breakpoints
+        """Km (N/m) at pinion angles ``angle`` (rad).
+
+        Km (N/m) at pinion angles ``angle`` (rad) from the spline between the breakpoints
         (right-continuous at a breakpoint).
         """
         return self.grid.evaluate(self.grid.coefficients(self.km[case]), angle)

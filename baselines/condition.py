@@ -142,7 +142,7 @@ class ConditionNormalizer(TransformerMixin, BaseEstimator):
         return self
 
     def _design(self, X: np.ndarray) -> np.ndarray:
-        """d = [1, log v, log T] (the varying operating-point columns) for every row of X."""
+        """Design row d = [1, log v, log T] (the varying operating-point columns) for every row of X."""
         cols = [np.ones(X.shape[0])]
         for j, use_log, name in zip(self.op_columns_, self.op_log_, self.regressors_, strict=True):
             v = X[:, j]

@@ -90,22 +90,22 @@ class Gear:
     # -- radii (m) ---------------------------------------------------------------------------
     @property
     def pitch_radius(self) -> float:
-        """r = m·N/2 (m)."""
+        """Pitch radius r = m·N/2 (m)."""
         return 0.5 * self.module * self.n_teeth
 
     @property
     def base_radius(self) -> float:
-        """rb = r·cos α0 (m)."""
+        """Base radius rb = r·cos α0 (m)."""
         return self.pitch_radius * math.cos(self.pressure_angle)
 
     @property
     def tip_radius(self) -> float:
-        """ra = r + ha*·m (m)."""
+        """Tip radius ra = r + ha*·m (m)."""
         return self.pitch_radius + self.addendum_coef * self.module
 
     @property
     def root_radius(self) -> float:
-        """rf = r − hf*·m (m)."""
+        """Root radius rf = r − hf*·m (m)."""
         return self.pitch_radius - self.dedendum_coef * self.module
 
     @property
@@ -244,12 +244,12 @@ class GearPair:
 
     @property
     def centre_distance(self) -> float:
-        """a = r1 + r2 (m), standard centre distance."""
+        """Standard centre distance a = r1 + r2 (m)."""
         return self.pinion.pitch_radius + self.gear.pitch_radius
 
     @property
     def base_pitch(self) -> float:
-        """pb = π·m·cos α0 (m)."""
+        """Base pitch pb = π·m·cos α0 (m)."""
         return math.pi * self.pinion.module * math.cos(self.pinion.pressure_angle)
 
     @property

@@ -225,7 +225,7 @@ class GearSystem:
 
     @property
     def equivalent_mass(self) -> float:
-        """me = mp·mg/(mp + mg) (kg)."""
+        """Equivalent mass me = mp·mg/(mp + mg) (kg)."""
         return self.mass_p * self.mass_g / (self.mass_p + self.mass_g)
 
     def with_(self, **changes) -> GearSystem:
@@ -246,7 +246,7 @@ PEM_CHOICES = {"root_model": "trochoid", "crack_start": "root", "fillet_angle": 
 
 
 def shaft_diameter(torque: float, shear_stress: float = 40e6) -> float:
-    """d = (16·T/(π·τ))^(1/3) (m): solid shaft of torsional shear stress τ (Pa) under T (N m)."""
+    """Diameter d = (16·T/(π·τ))^(1/3) (m) of a solid shaft of torsional shear stress τ (Pa) under T (N m)."""
     return (16 * torque / (math.pi * shear_stress)) ** (1 / 3)
 
 

@@ -300,7 +300,7 @@ class CrackGrowth:
     # ------------------------------------------------------------------ geometry and K
     @property
     def depth_limit(self) -> float:
-        """hc / sin αc (m): the model's largest depth."""
+        """The model's largest depth hc / sin αc (m)."""
         return self.root_half_thickness / math.sin(self.angle)
 
     @property

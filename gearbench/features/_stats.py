@@ -43,17 +43,17 @@ def skewness(x):
 
 
 def peak(x):
-    """max |x − x̄|."""
+    """Peak max |x − x̄|."""
     return np.max(np.abs(x - x.mean(axis=-1, keepdims=True)), axis=-1)
 
 
 def peak_to_peak(x):
-    """max x − min x."""
+    """Peak-to-peak max x − min x."""
     return np.max(x, axis=-1) - np.min(x, axis=-1)
 
 
 def crest_factor(x):
-    """peak / RMS = max|x − x̄| / sqrt(m2)."""
+    """Crest factor peak / RMS = max|x − x̄| / sqrt(m2)."""
     return peak(x) / rms(x)
 
 

@@ -42,7 +42,7 @@ def restore(a: np.ndarray, one_d: bool) -> np.ndarray:
 
 
 def samples_per_rev(fs: float, shaft_frequency: float, *, tol: float = 1e-6) -> int:
-    """fs / shaft_frequency as an integer, or ``ValueError`` if it is not (nearly) one."""
+    """Samples per revolution fs / shaft_frequency as an integer, or ``ValueError`` if it is not (nearly) one."""
     from .. import _validate as v
     fs = v.positive("fs", fs)
     fr = v.positive("shaft_frequency", shaft_frequency)

@@ -116,14 +116,14 @@ def regular_signal(x, n_teeth: int, *, n_revs: int = 1, n_sidebands: int = 1, sh
 
 
 def difference_signal(x, n_teeth: int, *, n_revs: int = 1, n_sidebands: int = 1, shaft_orders=(1,)):
-    """d = x − regular_signal(x): input of FM4, M6A, M8A."""
+    """Difference signal d = x − regular_signal(x): input of FM4, M6A, M8A."""
     xa, one_d = as_records("x", x)
     m = order_mask(xa.shape[1], n_revs, n_teeth, n_sidebands=n_sidebands, shaft_orders=shaft_orders, dc=True)
     return restore(order_filter(xa, m), one_d)
 
 
 def residual_signal(x, n_teeth: int, *, n_revs: int = 1, n_sidebands: int = 0, shaft_orders=(1,)):
-    """x without mean, shaft orders and mesh harmonics (and sidebands ≤ n_sidebands): input of NA4."""
+    """Residual signal: x without mean, shaft orders and mesh harmonics (and sidebands ≤ n_sidebands): input of NA4."""
     return difference_signal(x, n_teeth, n_revs=n_revs, n_sidebands=n_sidebands, shaft_orders=shaft_orders)
 
 

@@ -125,7 +125,7 @@ def slices_to_tooth_stiffness(cb, cs, ca, dz):
 
 @njit(cache=True)
 def apply_operator(t, y, out):
-    """out = t @ y by plain loops (no BLAS threads): t (r, k), y (k, L), out (r, L)."""
+    """Compute out = t @ y by plain loops (no BLAS threads): t (r, k), y (k, L), out (r, L)."""
     n_r, n_k = t.shape
     n_l = y.shape[1]
     for i in range(n_r):

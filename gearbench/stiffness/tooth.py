@@ -240,7 +240,7 @@ class ToothBeam:
 
 
 def crack_slices(beam: ToothBeam, cracks, n_slices: int):
-    """hq and u_tip of each slice for each crack, shape (n_cases, n_slices), and slice widths."""
+    """Crack-tip coordinates hq and u_tip of each slice for each crack, shape (n_cases, n_slices), and slice widths."""
     gear = beam.gear
     w = gear.face_width
     z = (np.arange(n_slices) + 0.5) * w / n_slices

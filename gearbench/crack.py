@@ -99,6 +99,7 @@ class Crack:
 
     @property
     def is_healthy(self) -> bool:
+        """Whether the crack is absent: zero depth or zero length."""
         return self.depth == 0.0 or (self.length is not None and self.length == 0.0)
 
     def check_against(self, face_width: float, root_half_thickness: float) -> None:
@@ -144,6 +145,7 @@ class Crack:
         return 100.0 * self.depth / reference_thickness
 
     def describe(self) -> str:
+        """Short text of the crack (depth, angle, length and end depth in mm and degrees)."""
         parts = [f"q0={self.depth * 1e3:.4g} mm", f"angle={math.degrees(self.angle):.4g} deg"]
         if self.length is not None:
             parts.append(f"Wc={self.length * 1e3:.4g} mm")

@@ -187,6 +187,7 @@ class DatasetSpec(BaseModel):
 
     # -- identity --------------------------------------------------------------------------
     def canonical_json(self) -> str:
+        """Canonical JSON of the spec (sorted keys, no spaces): the input of its content hash."""
         return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
 
     def simulation_settings(self) -> SimulationSettings:
@@ -213,6 +214,7 @@ class DatasetSpec(BaseModel):
 
     @property
     def folder_name(self) -> str:
+        """Dataset folder name: ``<name>-<first 12 hex digits of the content hash>``."""
         return f"{self.name}-{self.content_hash()[:12]}"
 
     # -- layout ----------------------------------------------------------------------------
@@ -222,13 +224,16 @@ class DatasetSpec(BaseModel):
 
     @property
     def records_per_shard(self) -> int:
+        """Records per shard: scenarios × depths × SNRs × draws."""
         return len(self.scenarios) * len(self.depths_mm) * len(self.snr_db) * self.draws
 
     @property
     def n_records(self) -> int:
+        """Records of the whole dataset: shards × records per shard."""
         return len(self.shards()) * self.records_per_shard
 
     def samples_per_revolution(self, speed_rpm: float) -> int:
+        """Samples per pinion revolution at ``speed_rpm``: fs·60/speed rounded to an integer."""
         return round(float(self.fs * 60.0 / speed_rpm))
 
 
@@ -252,6 +257,7 @@ class Unit:
     tooth_factors: tuple
 
     def system(self, spec: DatasetSpec, speed_rpm: float, load_nm: float):
+        """Gear system of this unit at ``speed_rpm`` (rpm) and ``load_nm`` (N m): the preset with its factors."""
         base = presets.get(spec.preset)
         mat = base.material
         from .presets import Material
@@ -663,17 +669,21 @@ class VerifyReport:
 
     @property
     def ok(self) -> bool:
+        """Whether no problem was found."""
         return not self.problems
 
     @property
     def bad_shards(self) -> list[int]:
+        """Sorted indices of the shards with a problem."""
         return sorted({p.shard for p in self.problems if p.shard is not None})
 
     @property
     def repair(self) -> str:
+        """Command that repairs the dataset."""
         return repair_command(self.folder, self.spec is not None)
 
     def error(self) -> DatasetIntegrityError:
+        """The :class:`DatasetIntegrityError` naming every problem and the repair command."""
         return DatasetIntegrityError(self.folder, self.problems, self.repair)
 
 
@@ -1394,4 +1404,5 @@ class Dataset:
 
 
 def build_and_open(spec: DatasetSpec, root="cache/datasets", **kw) -> Dataset:
+    """Build ``spec`` under ``root`` (see :func:`build`) and open it."""
     return Dataset.open(build(spec, root, **kw))

@@ -197,10 +197,12 @@ class GearSystem:
 
     @property
     def pinion(self) -> Gear:
+        """The pinion (driving gear) of the pair."""
         return self.pair.pinion
 
     @property
     def gear(self) -> Gear:
+        """The driven gear of the pair."""
         return self.pair.gear
 
     @property

@@ -57,6 +57,7 @@ class XFormTooth:
         self.a2 = self.gear.base_half_angle
 
     def profile(self, alpha):
+        """Involute point at load angle ``alpha``: (half thickness h, centre-line coordinate u, t·rb·cos α)."""
         t = self.a2 - alpha
         h = self.rb * (math.sin(alpha) + t * math.cos(alpha))
         u = self.rb * (math.cos(alpha) - t * math.sin(alpha))
@@ -72,6 +73,7 @@ class XFormTooth:
         return self.profile(a)[0]
 
     def limit(self, u, hx, method, hq, u_tip):
+        """Half thickness at u limited by the crack (methods 1, 2, 3; ``hq`` None: no crack)."""
         b = self.beam
         if hq is None:
             return hx

@@ -38,6 +38,7 @@ def cache_key(ds, kind: str, params: dict, features_version: str) -> dict:
 
 
 def key_hash(key: dict) -> str:
+    """SHA-256 (hex) of the canonical JSON of ``key`` (sorted keys, no spaces)."""
     return hashlib.sha256(json.dumps(key, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
 
 

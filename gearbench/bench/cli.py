@@ -132,6 +132,7 @@ def _cmd_leaderboard(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``dataset`` (build, verify), ``run`` and ``leaderboard`` commands to the subparsers ``sub``."""
     d = sub.add_parser("dataset", help="build, repair or verify a declared dataset")
     dsub = d.add_subparsers(dest="dataset_command", metavar="ACTION")
     fmt = argparse.ArgumentDefaultsHelpFormatter

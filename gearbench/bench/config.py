@@ -39,6 +39,8 @@ from .models import check_plain
 
 
 class BenchmarkSection(BaseModel):
+    """The ``[benchmark]`` table: run name, seeds, results folder, datasets root, bootstrap resamples."""
+
     model_config = ConfigDict(extra="forbid")
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     seeds: list[int] = Field(default=[0], min_length=1)
@@ -48,12 +50,16 @@ class BenchmarkSection(BaseModel):
 
 
 class TaskEntry(BaseModel):
+    """One ``[[tasks]]`` entry: a registered task on a dataset of the config."""
+
     model_config = ConfigDict(extra="forbid")
     name: str
     dataset: str
 
 
 class ModelEntry(BaseModel):
+    """One ``[[models]]`` entry: a registered or imported model with its parameters and grid."""
+
     model_config = ConfigDict(extra="forbid")
     name: str
     params: dict = {}
@@ -74,10 +80,13 @@ class ModelEntry(BaseModel):
 
     @property
     def display(self) -> str:
+        """Name shown in records and tables: ``label``, else ``name``."""
         return self.label or self.name
 
 
 class BenchmarkConfig(BaseModel):
+    """A validated benchmark config: benchmark section, datasets, tasks and models."""
+
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
     benchmark: BenchmarkSection
     datasets: dict[str, DatasetSpec]

@@ -149,6 +149,8 @@ def point_scores(records: list) -> dict:
 # -- analysis -------------------------------------------------------------------------------------
 @dataclass
 class ModelResult:
+    """Scores of one model on one task: (point, low, high) per score and the bootstrap replicates."""
+
     model: str
     scores: dict  # score -> (point, low, high)
     replicates: np.ndarray  # bootstrap replicates of the main score
@@ -162,6 +164,8 @@ class ModelResult:
 
 @dataclass
 class TaskResult:
+    """One task of the leaderboard: its protocol, sizes, models (best first) and paired comparisons."""
+
     name: str
     kind: str
     version: int
@@ -178,11 +182,14 @@ class TaskResult:
 
     @property
     def n_text(self) -> str:
+        """Test-set size as text: "<units> units / <recordings> rec."."""
         return f"{self.n_units} units / {self.n_recordings} rec."
 
 
 @dataclass
 class Board:
+    """The whole leaderboard: tasks, rank aggregates per kind, bootstrap resamples and notes."""
+
     tasks: dict  # name -> TaskResult
     ranks: dict  # kind -> dict (see _ranks)
     n_boot: int
@@ -366,6 +373,7 @@ def _header(tr: TaskResult) -> str:
 
 
 def to_markdown(board: Board) -> str:
+    """Leaderboard tables in Markdown, one per task, with the interval legend and the notes."""
     out = [f"Intervals: 95 % percentile bootstrap over test units ({board.n_boot} resamples), pooled over folds and "
            "seeds; `n` = test units / test recordings behind every interval.  FPR/TPR at the thresholds deployed "
            "from healthy training/validation recordings; the oracle column reads its threshold off the test ROC.\n"]
@@ -387,6 +395,7 @@ def to_markdown(board: Board) -> str:
 
 
 def paired_markdown(board: Board) -> str:
+    """Paired differences against the best model of each task, in Markdown."""
     out = ["Paired differences of the main score against the best model of each task, on the same test units and "
            "recordings (95 % interval of the difference from the same unit resamples).  A model is beaten only "
            "where the interval excludes 0; otherwise it ties with the best.\n"]
@@ -403,6 +412,7 @@ def paired_markdown(board: Board) -> str:
 
 
 def ranks_markdown(board: Board) -> str:
+    """Rank comparisons across tasks (Friedman/Nemenyi and aggregates) per task kind, in Markdown."""
     out = []
     for kind, r in board.ranks.items():
         label = SCORES[r["main"]][0]
@@ -434,6 +444,7 @@ def ranks_markdown(board: Board) -> str:
 
 
 def to_text(board: Board) -> str:
+    """Leaderboard as plain text for the terminal, one block per task."""
     lines = [f"note: {n}" for n in board.notes]
     for tr in board.tasks.values():
         cols = [tr.main, "tpr_1pct", "fpr_1pct", "earliest_cl_1pct"] if tr.kind == "detect" else _columns(tr)
@@ -501,6 +512,7 @@ def cd_png(board: Board, kind: str, path) -> str | None:
 
 
 def to_html(board: Board, png_name: str | None = None, title: str = "gearbench leaderboard") -> str:
+    """Leaderboard as a standalone HTML page (with the PNG ``png_name`` when given)."""
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin-bottom:2em}"
              "td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td:nth-child(2){text-align:left}"

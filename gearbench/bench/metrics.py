@@ -175,6 +175,7 @@ class UnitBootstrap:
 
     @property
     def n_boot(self) -> int:
+        """Number of bootstrap resamples."""
         return self.picks.shape[0]
 
     def columns(self, row_units) -> np.ndarray:
@@ -258,6 +259,7 @@ class StratifiedAUROC:
             self.D.append(D)
 
     def __call__(self, C: np.ndarray) -> np.ndarray:
+        """AUROC (resamples,) of each row c of unit weights ``C``: cᵀ M_r c / cᵀ D_r c, mean over repetitions r."""
         auc = np.empty((C.shape[0], len(self.M)))
         for r, (M, D) in enumerate(zip(self.M, self.D, strict=True)):
             num = np.einsum("bu,uv,bv->b", C, M, C, optimize=True)

@@ -62,6 +62,7 @@ PLAIN_NAME = re.compile(r"(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.:+=-]*")
 
 
 def check_plain(field: str, value):
+    """Return ``value`` if it is a plain name (letters, digits, ``_ . : + = -``), else raise ``ValueError``."""
     if not isinstance(value, str) or not PLAIN_NAME.fullmatch(value) or len(value) > 120:
         raise ValueError(f"{field} = {value!r} is not a plain name (letters, digits, '_ . : + = -', starting "
                          "with a letter or digit, no '..', at most 120 characters)")

@@ -101,6 +101,7 @@ def canonical(obj) -> str:
 
 
 def record_key(fields: dict) -> str:
+    """SHA-256 (hex) of the canonical JSON of the record fields that identify a result."""
     return hashlib.sha256(canonical(fields).encode()).hexdigest()
 
 
@@ -120,6 +121,7 @@ def is_sealed(rec) -> bool:
 
 
 def model_folder(display: str) -> str:
+    """Folder name of a model's results: its display name with ``:`` replaced by ``_``."""
     return display.replace(":", "_")
 
 
@@ -132,6 +134,7 @@ class Inputs:
         self._tsa = None
 
     def get(self, kind: str):
+        """The model input of ``kind``: the feature table, or the synchronous residuals (computed once)."""
         if kind == "features":
             return self.features
         if kind == "tsa":
@@ -144,6 +147,7 @@ class Inputs:
 
     @staticmethod
     def describe(kind: str) -> dict:
+        """Description of input ``kind`` stored in the record (its version or resolution)."""
         return {"kind": kind, "features_version": FEATURES_VERSION} if kind == "features" else \
             {"kind": kind, "points_per_rev": TSA_POINTS}
 
@@ -342,6 +346,7 @@ def _ref_thickness(ds: Dataset) -> float:
 
 
 def config_digest(cfg: BenchmarkConfig) -> str:
+    """SHA-256 (hex) of the canonical JSON of the validated config."""
     return hashlib.sha256(canonical(cfg.model_dump(mode="json", by_alias=True)).encode()).hexdigest()
 
 

@@ -45,6 +45,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Task:
+    """A benchmark task: what is predicted, its main score, test-set restriction and protocol."""
+
     name: str
     kind: str  # "detect" | "depth"
     version: int = 2
@@ -59,6 +61,7 @@ class Task:
     extra: dict = field(default_factory=dict, compare=False)
 
     def holdout_values(self, meta) -> list:
+        """Values of the held-out column that form the test side of a shift track (empty without one)."""
         if self.holdout is None:
             return []
         vals = list(dict.fromkeys(meta[self.holdout].tolist()))  # order of first appearance
@@ -135,11 +138,13 @@ class Task:
         return out
 
     def target(self, meta, idx):
+        """Targets of rows ``idx``: cracked (0/1) for a detection task, else the depth (mm)."""
         if self.kind == "detect":
             return meta["cracked"].to_numpy()[idx].astype(int)
         return meta["depth_mm"].to_numpy()[idx].astype(float)
 
     def identity(self) -> dict:
+        """Task fields stored in every record: name, version, kind, main score and protocol."""
         return {"task": self.name, "task_version": self.version, "kind": self.kind,
                 "main_score": self.main_score, "protocol": self.protocol()}
 
@@ -167,6 +172,7 @@ HIGHER_IS_BETTER = {"auroc": True, "mae_mm": False, "mae_cl_points": False}
 
 
 def get(name: str) -> Task:
+    """The registered task ``name`` (``ValueError`` naming the registered ones if unknown)."""
     if name not in TASKS:
         raise ValueError(f"task = {name!r} is not one of {sorted(TASKS)}")
     return TASKS[name]

@@ -34,6 +34,7 @@ def _cases(text: str, n: int) -> list[int]:
 
 
 def cmd_simulate(args) -> int:
+    """Run ``gearbench simulate``: simulate cases of a scenario, print a summary, save and plot."""
     from .. import presets
     from ..crack import paper2_cases
     from .settings import SimulationSettings
@@ -71,6 +72,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_modal(args) -> int:
+    """Run ``gearbench modal``: eigenfrequencies and FRF peaks at each mesh stiffness, and a plot."""
     from .. import presets
     from .modal import frf, modes, peak_frequencies
     system = presets.get(args.preset)
@@ -91,6 +93,7 @@ def cmd_modal(args) -> int:
 
 
 def cmd_campbell(args) -> int:
+    """Run ``gearbench campbell``: eigenfrequencies against pinion speed, and a plot."""
     from .. import presets
     from .modal import campbell
     system = presets.get(args.preset)

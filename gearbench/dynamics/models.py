@@ -70,6 +70,7 @@ DOFS = {
 
 
 def check_model(model: str) -> str:
+    """Return ``model`` if it is one of :data:`MODELS`, else raise ``ValueError``."""
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is not one of {list(MODELS)}")
     return model
@@ -113,9 +114,11 @@ class Model:
 
     @property
     def n(self) -> int:
+        """Number of degrees of freedom."""
         return len(self.dofs)
 
     def index(self, dof: str) -> int:
+        """Index of degree of freedom ``dof`` in the state."""
         return self.dofs.index(dof)
 
     def mesh_damping(self, km):

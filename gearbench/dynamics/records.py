@@ -64,4 +64,5 @@ class Record:
 
     @property
     def n_samples(self) -> int:
+        """Number of samples of the record."""
         return int(self.yp.size)

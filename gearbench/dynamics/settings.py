@@ -134,6 +134,7 @@ class SimulationSettings:
         return replace(self, **changes)
 
     def as_dict(self) -> dict:
+        """The settings as a plain dict."""
         return asdict(self)
 
     def canonical_json(self) -> str:

@@ -114,6 +114,7 @@ class Problem:
 
     @property
     def n_cases(self) -> int:
+        """Number of crack cases of the batch."""
         return int(self.tabs.shape[0])
 
     def event_times(self, t_end: float):

@@ -28,6 +28,7 @@ TRAINED_MODEL = "models/learned"
 
 
 def register(subparsers) -> None:
+    """Add the ``policy`` command (eval, train, ...) to ``subparsers``."""
     fmt = argparse.ArgumentDefaultsHelpFormatter
     p = subparsers.add_parser("policy", help="maintenance policies on gearbench/GearInspection-v0",
                               description=__doc__.splitlines()[0], formatter_class=fmt)

@@ -434,6 +434,7 @@ class CrackState:
         self.tables = {} if tables is None else tables
 
     def table(self, stress: float) -> GrowthTable:
+        """The growth table at root stress ``stress`` (MPa), built on first use and shared."""
         t = self.tables.get(stress)
         if t is None:
             t = self.tables[stress] = self.model.table(stress)

@@ -66,11 +66,13 @@ def check_seed_ranges(n_tune: int = 0, n_eval: int = 0, n_train_envs: int = 0) -
 
 
 def tuning_seeds(n: int) -> list[int]:
+    """The first ``n`` tuning episode seeds (from ``TUNE_SEED0``)."""
     check_seed_ranges(n_tune=n)
     return list(range(TUNE_SEED0, TUNE_SEED0 + n))
 
 
 def evaluation_seeds(n: int) -> list[int]:
+    """The first ``n`` evaluation episode seeds (from ``EVAL_SEED0``)."""
     check_seed_ranges(n_eval=n)
     return list(range(EVAL_SEED0, EVAL_SEED0 + n))
 
@@ -98,14 +100,17 @@ class EpisodeResult:
 
     @property
     def cost_per_hour(self) -> float:
+        """Cost per operating hour."""
         return self.cost / max(self.operating_hours, 1e-9)
 
     @property
     def availability(self) -> float:
+        """Availability: operating hours over operating plus downtime hours."""
         return self.operating_hours / (self.operating_hours + self.downtime_hours)
 
     @property
     def failures_per_1000h(self) -> float:
+        """Failures per 1000 operating hours."""
         return 1000.0 * self.failures / max(self.operating_hours, 1e-9)
 
 

@@ -378,6 +378,7 @@ class GearInspectionEnv(gym.Env):
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode with a new pinion at a random operating point; return (observation, info)."""
         super().reset(seed=seed)
         self._t = 0
         self._total_cost = 0.0
@@ -389,6 +390,7 @@ class GearInspectionEnv(gym.Env):
         return self._obs(-1.0, 0.0), self._info()
 
     def step(self, action):
+        """Apply ``action`` (0 keep, 1 inspect, 2 replace); return (obs, −cost, terminated, truncated, info)."""
         if self._crack is None:
             raise RuntimeError("call reset() before step()")
         a = check_action(action)

@@ -105,8 +105,10 @@ class ScaledHistory(gym.ObservationWrapper):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self.history.size,), dtype=np.float32)
 
     def reset(self, **kwargs):
+        """Reset the environment and the history; return (stacked observation, info)."""
         obs, info = self.env.reset(**kwargs)
         return self.history.reset(obs), info
 
     def observation(self, observation):  # called by step only (reset is overridden)
+        """Push ``observation`` into the history; return the stacked, scaled observation."""
         return self.history.push(observation)

@@ -73,6 +73,7 @@ class SignalFeature(TransformerMixin, BaseEstimator):
         pass
 
     def fit(self, X, y=None):
+        """Validate X (n_records, n_samples), fit the baseline on the usable records; return self."""
         X = validate_data(self, X, dtype=np.float64, ensure_all_finite=False)
         self._check_params(X)
         problems = check_records(X)
@@ -94,6 +95,7 @@ class SignalFeature(TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X):
+        """Features (n_records, n_features) of X; NaN rows for records that cannot give features."""
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, reset=False, ensure_all_finite=False)
         self._check_params(X)
@@ -120,6 +122,7 @@ class SignalFeature(TransformerMixin, BaseEstimator):
         pass
 
     def get_feature_names_out(self, input_features=None):
+        """Names of the output features."""
         check_is_fitted(self)
         return np.asarray(self._names(), dtype=object)
 

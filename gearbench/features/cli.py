@@ -22,6 +22,7 @@ SETS = ("standard", "diagnostic", "all")
 
 
 def register(subparsers) -> None:
+    """Add the ``features`` command to ``subparsers``."""
     p = subparsers.add_parser("features", help="condition indicators of the records of a run (.npz → .csv)",
                               description=__doc__.splitlines()[0],
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -52,6 +53,7 @@ def _transformers(name: str, fs: float, fr: float, z: int):
 
 
 def run_features(args) -> int:
+    """Run ``gearbench features``: condition indicators of the records of an .npz, written as .csv."""
     import csv
     import math
 

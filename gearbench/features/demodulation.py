@@ -168,6 +168,7 @@ class NB4(_Demod):
         return self._demod(X)["am_m4"] / self.baseline_m2_**2
 
     def transform(self, X):
+        """NB4 of the records of X (needs the healthy baseline of ``fit``)."""
         check_is_fitted(self, "baseline_m2_")
         return super().transform(X)
 

@@ -167,6 +167,7 @@ class NA4(_Statistic):
         return _stats.central_moments(r, (2, 4))[4] / self.baseline_m2_**2
 
     def transform(self, X):
+        """NA4 of the records of X (needs the baseline residual variance of ``fit``)."""
         check_is_fitted(self, "baseline_m2_")
         return super().transform(X)
 
@@ -209,6 +210,7 @@ class NA4Star(_Statistic):
         return _stats.central_moments(r, (2, 4))[4] / self.baseline_m2_**2
 
     def transform(self, X):
+        """NA4* of the records of X (needs the healthy baseline of ``fit``)."""
         check_is_fitted(self, "baseline_m2_")
         return super().transform(X)
 

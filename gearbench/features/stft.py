@@ -80,6 +80,7 @@ class ContactSegments:
 
     @property
     def n_blocks(self) -> int:
+        """Number of blocks."""
         return len(self.kind)
 
     def sample_edges(self, samples_per_rev: int) -> np.ndarray:

@@ -42,6 +42,7 @@ class SizeField:
     features: tuple = field(default_factory=tuple)  # ((points (n,2), h0), ...)
 
     def __call__(self, x):
+        """Target edge length (m) at points x (n, 2): min(h_max, h0 + grading·distance) over the features."""
         from scipy.spatial import cKDTree
 
         x = np.atleast_2d(x)
@@ -81,6 +82,7 @@ class TriMesh:
 
     @property
     def n_nodes(self) -> int:
+        """Number of mesh nodes."""
         return self.p.shape[0]
 
 

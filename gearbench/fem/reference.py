@@ -85,6 +85,7 @@ def digest(inp: dict) -> str:
 
 
 def path(name: str) -> Path:
+    """Path of the cached reference result ``name`` (``data/fem/<name>.json``)."""
     return DATA_DIR / f"{name}.json"
 
 

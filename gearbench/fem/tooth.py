@@ -112,6 +112,7 @@ class ToothCompliance:
 
     @property
     def stiffness(self) -> np.ndarray:
+        """Tooth stiffness 1 / compliance (N/m for the whole face width)."""
         return 1.0 / self.compliance
 
 

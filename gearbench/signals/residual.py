@@ -238,6 +238,7 @@ except ModuleNotFoundError:  # pragma: no cover
     _BASES = (object,)
 
     def validate_data(*args, **kwargs):
+        """Stand-in when scikit-learn is missing: raise ``ModuleNotFoundError`` naming the extra."""
         raise ModuleNotFoundError("ARResidual needs scikit-learn: pip install 'gearbench[ml]'")
 
     check_is_fitted = validate_data
@@ -259,6 +260,7 @@ class ARResidual(*_BASES):
         self.mode = mode
 
     def fit(self, X, y=None):
+        """Fit one Burg AR model of order ``order`` to the healthy records X; return self."""
         X = validate_data(self, X, dtype=np.float64)
         if X.shape[1] <= self.order:
             raise ValueError(f"n_features = {X.shape[1]} (samples per record) must exceed "
@@ -267,11 +269,13 @@ class ARResidual(*_BASES):
         return self
 
     def transform(self, X):
+        """Prediction error of the fitted AR model on the records X."""
         check_is_fitted(self, "coef_")
         X = validate_data(self, X, dtype=np.float64, reset=False)
         return ar_residual(X, self.coef_, mode=self.mode)
 
     def get_feature_names_out(self, input_features=None):
+        """Names ``ar_residual<i>`` of the output samples."""
         check_is_fitted(self, "coef_")
         n = self.n_features_in_ - (self.order if self.mode == "valid" else 0)
         return np.asarray([f"ar_residual{i}" for i in range(n)], dtype=object)

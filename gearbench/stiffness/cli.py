@@ -62,6 +62,7 @@ def stiffness_table(system, cracks, case_numbers, method: int, points_per_mesh: 
 
 
 def plot_km(ms, labels, path, title):
+    """Plot Km against pinion angle of the cracked cases (whole revolution and zoom) to ``path``."""
     fig, axes = subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [2, 1]})
     deg = np.degrees(ms.angle)
     win = ms.cracked_window()
@@ -151,6 +152,7 @@ def _cmd_method3(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``stiffness`` and ``method3`` commands to the subparsers ``sub``."""
     p = sub.add_parser("stiffness", help="time-varying mesh stiffness of a case series")
     p.add_argument("--preset", default="A", help="gear set: A or B")
     p.add_argument("--scenario", default="depth_and_length", help=f"one of {', '.join(C.SCENARIOS)}")

@@ -103,6 +103,7 @@ class MeshGrid:
     # -- layout ---------------------------------------------------------------------------------
     @property
     def n_segments(self) -> int:
+        """Number of stiffness segments."""
         return int(self.n_cells.size)
 
     @property
@@ -122,6 +123,7 @@ class MeshGrid:
 
     @property
     def n_nodes(self) -> int:
+        """Number of spline nodes: cells plus one per segment."""
         return int(self.n_cells.sum() + self.n_segments)
 
     @cached_property

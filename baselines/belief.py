@@ -1,7 +1,7 @@
 """Belief-state maintenance policy: a grid filter on the crack state.
 
-Belief-state maintenance policy: a grid filter on the crack state, acting on the posterior probability
-of a breakage before the next decision — the near-optimal reference of ``gearbench/GearInspection-v0``.
+It acts on the posterior probability of a breakage before the next decision — the near-optimal
+reference of ``gearbench/GearInspection-v0``.
 
 It knows the environment's model (read from the environment it is bound to, exactly as the environment
 simulates it): the Weibull initiation, the initial-flaw and Paris-coefficient distributions, the growth

@@ -132,8 +132,7 @@ def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
 def load_model(path):
     """(sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`.
 
-    (sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`; nothing in the
-    files is unpickled or executed (see the module doc).
+    Nothing in the files is unpickled or executed (see the module doc).
     """
     meta = read_spec(path)
     arrays, _ = model_files.load(path)

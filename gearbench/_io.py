@@ -125,9 +125,8 @@ def sha256_file(path) -> str:
 def validated_toml(path, model, what: str, table: str | None = None):
     """Read a TOML file and validate it with the pydantic ``model``.
 
-    Read a TOML file and validate it with the pydantic ``model``; every failure is a ValueError
-    naming the file and, for invalid content, each offending key (``what``: e.g. "benchmark config").
-    ``table``: validate only that top-level table when present.
+    Every failure is a ValueError naming the file and, for invalid content, each offending key
+    (``what``: e.g. "benchmark config"). ``table``: validate only that top-level table when present.
     """
     import tomllib
 

@@ -236,8 +236,7 @@ def _better(task, new: float, old: float) -> bool:
 def run_one(task, ds: Dataset, inputs, entry, seed: int, out: Path, benchmark: str = "") -> dict | None:
     """Fit and score one model on every fold of repetition ``seed`` of one task.
 
-    Fit and score one model on every fold of repetition ``seed`` of one task; write and return the
-    record (``None`` when the model does not serve the task's kind).
+    Writes and returns the record (``None`` when the model does not serve the task's kind).
     """
     if not isinstance(inputs, Inputs):
         inputs = Inputs(ds, inputs)

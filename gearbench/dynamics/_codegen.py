@@ -75,8 +75,7 @@ def layout(model: str) -> tuple:
 def pack(mdl: Model) -> np.ndarray:
     """The coefficient vector ``p`` of the generated right-hand side of ``mdl``.
 
-    The coefficient vector ``p`` of the generated right-hand side of ``mdl``; raises if ``mdl``
-    has a structural non-zero outside the generated pattern.
+    Raises if ``mdl`` has a structural non-zero outside the generated pattern.
     """
     arr = _arrays(mdl)
     lay = layout(mdl.name)

@@ -110,8 +110,7 @@ _ARREST_OFFSET = 1e-7
 def lewis_form_factor(n_teeth: int) -> float:
     """Lewis form factor Y_L of a 20° full-depth tooth (−).
 
-    Lewis form factor Y_L of a 20° full-depth tooth (−), linear in the tooth number between
-    the entries of Shigley Table 14-2 (12 ≤ n_teeth ≤ 400).
+    Linear in the tooth number between the entries of Shigley Table 14-2 (12 ≤ n_teeth ≤ 400).
     """
     n = v.integer("n_teeth", n_teeth, lo=LEWIS_TEETH[0], hi=LEWIS_TEETH[-1])
     return float(np.interp(n, LEWIS_TEETH, LEWIS_Y))

@@ -94,9 +94,8 @@ def save(path, arrays: dict, meta: dict) -> tuple[Path, Path]:
 def load(path) -> tuple[dict, dict]:
     """(arrays, metadata) of a model written by :func:`save`.
 
-    (arrays, metadata) of a model written by :func:`save`; ``ValueError`` for a wrong format, a digest
-    that does not match (damaged or replaced weights), or an array that is not a finite float array.
-    Nothing is unpickled.
+    ``ValueError`` for a wrong format, a digest that does not match (damaged or replaced weights), or
+    an array that is not a finite float array. Nothing is unpickled.
     """
     npz, js = paths(path)
     meta = read_metadata(path)

@@ -91,8 +91,7 @@ class ElasticModel:
     def solve(self, loads, prescribed=None):
         """Displacements (n_dofs, n_loads) for load vectors (n_dofs, n_loads).
 
-        Displacements (n_dofs, n_loads) for load vectors (n_dofs, n_loads); ``prescribed`` values of
-        the fixed dofs (default zero).
+        ``prescribed``: values of the fixed dofs (default zero).
         """
         f = np.asarray(loads, dtype=float)
         one = f.ndim == 1

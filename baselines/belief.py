@@ -98,8 +98,7 @@ class BeliefState(Policy):
     def fit(self, env) -> BeliefState:
         """Estimate the feature distributions per operating point and bank depth from ``env``'s feature bank.
 
-        Estimate the feature distributions (mean, covariance, cross-covariance of neighbouring grid
-        depths of one draw) per operating point and bank depth from ``env``'s feature bank.
+        Mean, covariance and cross-covariance of neighbouring grid depths of one draw.
         """
         e = env.unwrapped
         if getattr(e, "bank", None) is None:

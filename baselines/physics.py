@@ -135,8 +135,7 @@ class PhysicsInverseDepth(RegressorMixin, BaseEstimator):
     def fit(self, X, y=None):
         """Learn the healthy spread of each feature and simulate the operating points of X.
 
-        Learn the healthy spread of each feature (rows with y == 0; all rows without y) and
-        simulate the operating points of X; the depth labels are not used.
+        Healthy spread: rows with y == 0 (all rows without y); the depth labels are not used.
         """
         if self.mode not in ("fit", "calibrated"):
             raise ValueError(f"mode = {self.mode!r} is not one of ['calibrated', 'fit']")

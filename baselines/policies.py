@@ -1,7 +1,7 @@
 """Maintenance decision rules for ``gearbench/GearInspection-v0``.
 
-Maintenance decision rules for ``gearbench/GearInspection-v0`` (registered with
-:mod:`gearbench.envs.policies` on import; discovered through the ``gearbench.policies`` entry point).
+Registered with :mod:`gearbench.envs.policies` on import; discovered through the
+``gearbench.policies`` entry point.
 
 Every rule reads the observation by name (``self.idx``, set by :meth:`Policy.bind`).  Heuristics:
 

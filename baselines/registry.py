@@ -1,7 +1,7 @@
 """Registers the baselines with :mod:`gearbench.bench.models`.
 
-Registers the baselines with :mod:`gearbench.bench.models` (loaded through the ``gearbench.models``
-entry point), each with its declared hyper-parameter grid.
+Loaded through the ``gearbench.models`` entry point; each baseline with its declared hyper-parameter
+grid.
 
 The runner fits every combination of a grid on the training units, scores it on the validation
 units by the task's main score and keeps the best.  Grids are small on purpose: the whole

@@ -1,7 +1,7 @@
 """Learned maintenance policies: PPO or recurrent PPO on a scaled observation history.
 
-Learned maintenance policies: PPO on a scaled observation history (stable-baselines3), or a recurrent
-PPO (sb3-contrib ``RecurrentPPO``, an LSTM policy), trained on the feature banks of several noise seeds.
+PPO on a scaled observation history (stable-baselines3), or a recurrent PPO (sb3-contrib
+``RecurrentPPO``, an LSTM policy), trained on the feature banks of several noise seeds.
 
 Model files hold no pickle
 --------------------------
@@ -67,9 +67,9 @@ def _int_field(meta: dict, key: str, lo: int, hi: int, where: str) -> int:
 def read_spec(path) -> dict:
     """The validated metadata of a model.
 
-    The validated metadata of a model (``ValueError`` naming the file and field on anything unexpected):
-    the format checks of :func:`gearbench.envs.model_files.read_metadata`, then every field this module
-    rebuilds a network from.
+    ``ValueError`` naming the file and field on anything unexpected: the format checks of
+    :func:`gearbench.envs.model_files.read_metadata`, then every field this module rebuilds a network
+    from.
     """
     meta = model_files.read_metadata(path)
     w = str(model_files.paths(path)[1])
@@ -120,8 +120,7 @@ def _build_policy(meta: dict):
 def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
     """Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``.
 
-    Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``
-    (:func:`gearbench.envs.model_files.save`).
+    Uses :func:`gearbench.envs.model_files.save`.
     """
     arrays = {k: t.detach().cpu().numpy() for k, t in policy.state_dict().items()}
     npz, js = model_files.save(path, arrays, meta)
@@ -159,8 +158,7 @@ def load_model(path):
 class LearnedPolicy(Policy):
     """A trained model (:func:`load_model`) acting greedily (most probable action).
 
-    A trained model (:func:`load_model`) acting greedily (most probable action) on the
-    :class:`~gearbench.envs.wrappers.ObservationHistory` of its metadata.
+    It acts on the :class:`~gearbench.envs.wrappers.ObservationHistory` of its metadata.
     """
 
     name = "learned"

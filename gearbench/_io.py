@@ -190,8 +190,7 @@ def total_memory() -> int:
 def available_memory() -> int:
     """Memory available to a new allocation without swapping, in bytes.
 
-    Memory available to a new allocation without swapping (Linux ``MemAvailable``; elsewhere the
-    physical memory), in bytes.
+    Linux ``MemAvailable``; elsewhere the physical memory.
     """
     try:
         with open("/proc/meminfo") as f:

@@ -405,8 +405,7 @@ class DatasetIntegrityError(ValueError):
 class DatasetStorageError(OSError):
     """An operating-system error while writing a dataset.
 
-    An operating-system error while writing a dataset (read-only folder, full disk), with the
-    path and what to do in its message.
+    Raised for a read-only folder or a full disk; the message gives the path and what to do.
     """
 
 
@@ -414,7 +413,7 @@ class DatasetStorageError(OSError):
 class Problem:
     """One bad file or shard of a dataset.
 
-    One bad file or shard: ``where`` is ``"shard 00003"``, ``"manifest.json"``, ``"spec.json"`` or
+    ``where`` is ``"shard 00003"``, ``"manifest.json"``, ``"spec.json"`` or
     ``"recordings.parquet"``.
     """
 
@@ -452,8 +451,8 @@ def repair_command(folder, spec_known: bool = True) -> str:
 class _Record:
     """Which files were already hashed (the verification record ``verified.json``).
 
-    Which files were already hashed: ``verified.json`` maps a file's relative path to its
-    (size, mtime_ns, ctime_ns, inode) and the SHA-256 it matched.
+    ``verified.json`` maps a file's relative path to its (size, mtime_ns, ctime_ns, inode) and the
+    SHA-256 it matched.
 
     A later verification skips hashing a file only when its stat key is unchanged *and* the digest
     it must match is the recorded one.  Any write to a file, a ``touch`` that restores its mtime, a
@@ -562,8 +561,8 @@ def _verify_shard(folder: Path, spec_hash: str, shard: int, record: _Record, tal
                   expected_index_sha: str | None = None) -> _ShardCheck:
     """Check shard ``shard`` against its own ``shard.json``.
 
-    Check shard ``shard`` against its own ``shard.json`` (and that file against the manifest's
-    digest when given): every listed file present with its size and SHA-256, nothing else.
+    ``shard.json`` itself is checked against the manifest's digest when given.  Every listed file must be
+    present with its size and SHA-256, nothing else.
     """
     d = _shard_dir(folder, shard)
     chk = _ShardCheck(shard, [])
@@ -690,8 +689,8 @@ class VerifyReport:
 def _spec_of(folder: Path, manifest: dict | None, problems: list) -> DatasetSpec | None:
     """The spec of a dataset folder, or None (with a problem) when none is usable.
 
-    The spec of a dataset folder: from the (verified) manifest, else from ``spec.json`` when its
-    content hash names the folder; None (with a problem) when neither is usable.
+    From the (verified) manifest, else from ``spec.json`` when its content hash names the folder;
+    None (with a problem) when neither is usable.
     """
     from pydantic import ValidationError
 
@@ -733,8 +732,8 @@ def _spec_of(folder: Path, manifest: dict | None, problems: list) -> DatasetSpec
 def verify(folder, *, spec: DatasetSpec | None = None, full: bool = False) -> VerifyReport:
     """Check every file of a dataset folder against its SHA-256.
 
-    Check every file of a dataset folder against its SHA-256 (``manifest.json`` → ``spec.json``,
-    ``recordings.parquet`` and each shard's ``shard.json`` → its Zarr chunks and rows table).
+    ``manifest.json`` → ``spec.json``, ``recordings.parquet`` and each shard's ``shard.json`` → its
+    Zarr chunks and rows table.
 
     full : hash every file; by default a file whose stat key matches the verification record
         (see :class:`_Record`) is not hashed again.
@@ -791,8 +790,7 @@ def verify(folder, *, spec: DatasetSpec | None = None, full: bool = False) -> Ve
 def require_dataset_folder(folder) -> Path:
     """``folder`` as a Path if it looks like a dataset folder, else a ValueError.
 
-    ``folder`` as a Path if it looks like a dataset folder (holds spec.json or manifest.json), else a
-    ValueError saying what to give instead.
+    A dataset folder holds spec.json or manifest.json; the ValueError says what to give instead.
     """
     folder = Path(folder)
     if not ((folder / "spec.json").exists() or (folder / "manifest.json").exists()):
@@ -804,8 +802,8 @@ def require_dataset_folder(folder) -> Path:
 def spec_of_folder(folder) -> DatasetSpec:
     """The spec stored in a dataset folder.
 
-    The spec stored in a dataset folder (its verified manifest, or ``spec.json`` when its hash names
-    the folder): what ``gearbench dataset build FOLDER`` rebuilds.
+    From its verified manifest, or from ``spec.json`` when its hash names the folder: what
+    ``gearbench dataset build FOLDER`` rebuilds.
     """
     folder = require_dataset_folder(folder)
     problems = []
@@ -1163,8 +1161,8 @@ def _run_builds(spec_json, folder, todo, n_total, workers, scheduler, client, pr
 class _WorkersDidNotStart(RuntimeError):
     """The spawned worker processes died before finishing any shard.
 
-    The spawned worker processes died before finishing any shard (typically: the calling script is re-run
-    by every spawned worker because it has no ``if __name__ == "__main__":`` guard, or it is read from stdin).
+    Typically: the calling script is re-run by every spawned worker because it has no ``if __name__ ==
+    "__main__":`` guard, or it is read from stdin.
     """
 
 
@@ -1230,8 +1228,7 @@ def _read_verified(path: Path, size: int, sha: str) -> bytes:
 def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
     """Write ``recordings.parquet`` and ``manifest.json`` from shards that verify.
 
-    Write ``recordings.parquet`` and ``manifest.json`` from shards that verify (each rows table
-    read, checked against its digest and parsed from the same bytes).
+    Each rows table is read, checked against its digest and parsed from the same bytes.
     """
     import pandas as pd
 
@@ -1297,9 +1294,8 @@ class Dataset:
     def open(cls, folder, *, full: bool = False) -> Dataset:
         """Open a finished dataset after :func:`verify`.
 
-        Open a finished dataset after :func:`verify` (``full``: hash every file, ignoring the
-        verification record); a damaged one raises :class:`DatasetIntegrityError` naming each bad
-        shard or file and the repair command.
+        ``full``: hash every file, ignoring the verification record.  A damaged dataset raises
+        :class:`DatasetIntegrityError` naming each bad shard or file and the repair command.
         """
         import pandas as pd
 
@@ -1324,8 +1320,8 @@ class Dataset:
     def digest(self) -> str:
         """Content digest of the finished dataset: SHA-256 of its manifest.
 
-        Content digest of the finished dataset: SHA-256 of its manifest (which names the spec hash and
-        the SHA-256 of every file).  Derived caches (feature tables, residual caches) are keyed by it.
+        The manifest names the spec hash and the SHA-256 of every file.  Derived caches (feature
+        tables, residual caches) are keyed by it.
         """
         return self._digest
 
@@ -1336,9 +1332,8 @@ class Dataset:
     def shard_signals(self, shard: int) -> np.ndarray:
         """float32 signals (records × samples) of one shard, checked against the manifest's digest.
 
-        float32 signals (records × samples) of one shard, decoded and checked against the
-        manifest's digest; the Zarr metadata is checked (float32, codecs bytes + zstd only) before
-        anything is decoded.
+        Decoded and checked against the manifest's digest; the Zarr metadata is checked (float32,
+        codecs bytes + zstd only) before anything is decoded.
         """
         import zarr
 

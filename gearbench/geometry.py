@@ -164,8 +164,7 @@ class Gear:
     def root_half_angle(self) -> float:
         """θ_root = x_c/r: half the angle the tooth spans on the root circle (rad).
 
-        θ_root = x_c/r: half the angle the tooth spans on the root circle, where its fillets meet the
-        root circle (rad).
+        The angle is measured to the points where the fillets meet the root circle.
         """
         return self._cutter_round()[0] / self.pitch_radius
 

@@ -107,8 +107,8 @@ def _largest_drop(f: np.ndarray) -> np.ndarray:
 def zoom_nfft(fs: float) -> int:
     """Zero-padded length of the zoomed block spectra (a power of two).
 
-    Zero-padded length of the zoomed block spectra: the power of two giving a frequency grid of
-    at most ``TABLE_PARAMS["stft"]["zoom_grid_hz"]`` (24.4 Hz: 8192 points at 200 kHz, 2048 at 50 kHz).
+    The power of two giving a frequency grid of at most ``TABLE_PARAMS["stft"]["zoom_grid_hz"]`` (24.4
+    Hz: 8192 points at 200 kHz, 2048 at 50 kHz).
     """
     return int(2 ** math.ceil(math.log2(fs / TABLE_PARAMS["stft"]["zoom_grid_hz"] - 1e-9)))
 

@@ -185,8 +185,7 @@ class UnitBootstrap:
     def replicates(self, statistic):
         """``(point value, value of every resample)`` of ``statistic``.
 
-        ``(point value, value of every resample)`` of ``statistic`` (the point value at unit weights);
-        a dict of statistics gives a dict of such pairs.
+        The point value is at unit weights; a dict of statistics gives a dict of such pairs.
         """
         many = isinstance(statistic, dict)
         stats = statistic if many else {None: statistic}
@@ -198,9 +197,8 @@ class UnitBootstrap:
 def interval(values, alpha: float = 0.05, method: str = "linear") -> tuple[float, float]:
     """Percentile interval of bootstrap replicates.
 
-    Percentile interval of bootstrap replicates (NaN replicates dropped; ``inf`` — "never" — kept at its
-    place in the order: ``method`` is a :func:`numpy.quantile` method, ``"inverted_cdf"`` for discrete
-    values).
+    NaN replicates are dropped; ``inf`` ("never") is kept at its place in the order.  ``method`` is a
+    :func:`numpy.quantile` method, ``"inverted_cdf"`` for discrete values.
     """
     v = np.asarray(values, dtype=float)
     v = v[~np.isnan(v)]

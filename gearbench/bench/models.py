@@ -141,8 +141,8 @@ def param_grid(name: str) -> dict:
 def lazy(module: str, cls: str, seed_param: str | None = None, **fixed):
     """A factory that imports ``module`` only when a model is built.
 
-    A factory that imports ``module`` only when a model is built and calls ``cls(**fixed, **params)``
-    (with ``seed_param`` set to the benchmark seed unless given).
+    The factory calls ``cls(**fixed, **params)``, with ``seed_param`` set to the benchmark seed
+    unless given.
     """
     def factory(params, seed):
         mod = importlib.import_module(module)

@@ -50,10 +50,9 @@ def synchronous_residual(x: np.ndarray, start_angle: float, samples_per_rev: int
 def tsa_matrix(ds: Dataset, points_per_rev: int = 512) -> np.ndarray:
     """Synchronous residuals of every recording, cached on disk.
 
-    Synchronous residuals of every recording (rows in ``ds.meta`` order), cached on disk
-    (:mod:`gearbench.bench.cache`: keyed by the dataset digest, the versions and ``points_per_rev``;
-    checked on read, rebuilt when stale or corrupt).  Refuses (``ValueError`` naming them) when
-    recordings hold non-finite samples or are constant.
+    Rows in ``ds.meta`` order; cached by :mod:`gearbench.bench.cache` (keyed by the dataset digest,
+    the versions and ``points_per_rev``; checked on read, rebuilt when stale or corrupt).  Refuses
+    (``ValueError`` naming them) when recordings hold non-finite samples or are constant.
     """
     from .featurize import FEATURES_VERSION
 

@@ -1,8 +1,7 @@
 """Dynamic simulator: the four lumped-parameter gear models of the seed.
 
-Dynamic simulator: the four lumped-parameter gear models of the seed (6, 8, 8→6 and 12 DOF),
-event-aligned numba Runge–Kutta kernels batched over crack cases, modal analysis, FRF and Campbell
-diagram.
+The models have 6, 8, 8→6 and 12 DOF; event-aligned numba Runge–Kutta kernels batched over crack
+cases, modal analysis, FRF and Campbell diagram.
 
 ``simulate(system, cracks, settings)`` is the entry point (also ``gearbench.simulate``); measurement
 noise comes from :func:`gearbench.signals.add_noise`.

@@ -20,8 +20,7 @@ def spectrum(x, fs):
 def plot_records(records, healthy, out_dir, labels=None, fmax=5e3):
     """Write time signal, spectrum and residual PNGs of each record into ``out_dir``; return the paths.
 
-    Write time signal, spectrum and residual (cracked − healthy, time-aligned) PNGs of each record
-    into ``out_dir`` (seed Paper II Figs. 11 and 14).  Returns the written paths.
+    The residual is cracked − healthy, time-aligned (seed Paper II Figs. 11 and 14).
     """
     os.makedirs(out_dir, exist_ok=True)
     labels = labels or [f"case {r.case_index + 1}" for r in records]

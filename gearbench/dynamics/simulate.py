@@ -135,9 +135,8 @@ class Problem:
     def rhs(self, case: int = 0, segment: int | None = None):
         """A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for oracles).
 
-        A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for
-        oracles); ``segment`` fixes the stiffness segment (one-sided values at its ends), else it is
-        found from the lookup angle.
+        ``segment`` fixes the stiffness segment (one-sided values at its ends), else it is found
+        from the lookup angle.
         """
         import bisect
 
@@ -336,8 +335,8 @@ def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None
 def richardson_error(y_h: np.ndarray, y_ref: np.ndarray, order: int, ratio: float) -> float:
     """Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples.
 
-    Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples
-    (2: twice as coarse, 0.5: twice as fine): e_h ≈ ||y_h − y_ref|| / |ratio^p − 1| (see module doc).
+    ``ratio`` 2: twice as coarse, 0.5: twice as fine; e_h ≈ ||y_h − y_ref|| / |ratio^p − 1| (see
+    module doc).
     """
     y_h = np.asarray(y_h, dtype=float)
     d = math.sqrt(float(np.sum((y_h - y_ref) ** 2)))

@@ -146,8 +146,8 @@ def root_stress(system, load_torque: float | None = None, stress_concentration: 
 def crack_model_limit(system, angle: float = DEFAULT_ANGLE) -> tuple[float, float]:
     """(hc, hc/sin αc) in m: crack-initiation half thickness and largest depth of the model.
 
-    (hc, hc/sin αc) in m: the crack-initiation half thickness of the pinion and the largest depth
-    the mesh-stiffness model allows (the crack tip may not cross the tooth centre line).
+    hc is the crack-initiation half thickness of the pinion, hc/sin αc the largest depth the
+    mesh-stiffness model allows (the crack tip may not cross the tooth centre line).
     """
     from ..stiffness.tooth import ToothBeam
 
@@ -183,9 +183,8 @@ class GrowthTable:
     def advance(self, depth: float, c_cycles: float) -> tuple[float, float]:
         """New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure.
 
-        New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure
-        (1.0 when the crack survives the step; < 1 when it breaks: the new depth is then the failure
-        depth).
+        The share is 1.0 when the crack survives the step; < 1 when it breaks: the new depth is then
+        the failure depth.
         """
         if depth >= self.failure_depth:
             return self.failure_depth, 0.0
@@ -218,8 +217,7 @@ class GrowthTable:
 class CrackGrowth:
     """Crack initiation and threshold-aware Paris growth of the pinion tooth.
 
-    Crack initiation and threshold-aware Paris growth of the pinion tooth (see the module doc for
-    every constant and its source).
+    See the module doc for every constant and its source.
 
     Parameters
     ----------

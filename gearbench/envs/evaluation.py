@@ -177,9 +177,9 @@ def paired_difference(a, b) -> dict:
 def tune(entry, env, seeds, progress: bool = False, fit_env=None) -> tuple[dict, list[dict], float]:
     """Grid search of policy ``entry`` on ``env`` over ``seeds``.
 
-    Grid search of policy ``entry`` (a :class:`~gearbench.envs.policies.PolicyEntry`) on ``env`` over
-    ``seeds``: every point of ``entry.param_grid`` is fitted on ``fit_env`` (default ``env``) and run;
-    the lowest mean cost per hour wins.  Returns (best params, table of every point, wall time in s).
+    ``entry`` is a :class:`~gearbench.envs.policies.PolicyEntry`; every point of ``entry.param_grid``
+    is fitted on ``fit_env`` (default ``env``) and run; the lowest mean cost per hour wins.  Returns
+    (best params, table of every point, wall time in s).
     """
     from .policies import build
 

@@ -313,8 +313,8 @@ class GearInspectionEnv(gym.Env):
     def _run(self, op: int, hours: float) -> tuple[bool, float]:
         """Operate ``hours`` at operating point ``op``; return (failed, hours run).
 
-        Operate ``hours`` at operating point ``op``: first the peak share of the cycles at the peak
-        stress, then the rest at the nominal stress.  Returns (failed, hours run).
+        First the peak share of the cycles at the peak stress, then the rest at the nominal stress.
+        Returns (failed, hours run).
         """
         cph = self._cph[op]
         hp = hours * self.peak_fraction

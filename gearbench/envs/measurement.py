@@ -92,8 +92,7 @@ class MeasurementSettings:
     def simulation(self):
         """The :class:`gearbench.dynamics.SimulationSettings` of one measurement.
 
-        The :class:`gearbench.dynamics.SimulationSettings` of one measurement (noise-free; no accuracy
-        check: the automatic step is used as validated for these grids).
+        Noise-free; no accuracy check: the automatic step is used as validated for these grids.
         """
         from ..dynamics import SimulationSettings
 
@@ -227,8 +226,8 @@ class FeatureBank:
             cache_dir: str | os.PathLike | None = "cache/envs", progress: bool = True) -> FeatureBank:
         """The bank for these parameters: from memory, from ``cache_dir``, or built.
 
-        The bank for these parameters: from memory, from ``cache_dir`` (metadata and content digest
-        checked; a stale, damaged or foreign file is rebuilt), or built (and cached atomically).
+        From ``cache_dir``: metadata and content digest checked; a stale, damaged or foreign file is
+        rebuilt.  A built bank is cached atomically.
         """
         spec = cls.spec(system, growth, settings, speeds_rpm, loads, n_depths, n_draws, feature_names, seed)
         key = cls.key_of(spec)

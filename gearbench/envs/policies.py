@@ -147,8 +147,7 @@ def get(name: str) -> PolicyEntry:
 def build(name: str, params: dict | None = None, *, model=None) -> Policy:
     """A new policy ``name`` with keyword ``params``.
 
-    A new policy ``name`` with keyword ``params`` (its defaults otherwise); ``model``: the model file of
-    a learned policy.
+    Parameters not in ``params`` keep their defaults; ``model``: the model file of a learned policy.
     """
     entry = get(name)
     kw = {**entry.defaults, **(params or {})}

@@ -30,8 +30,7 @@ class FeatureWarning(UserWarning):
 def check_records(X) -> dict[int, str]:
     """{record index: reason} for the rows of X that cannot give features.
 
-    {record index: reason} for the rows of X (n_records, n_samples) that cannot give features:
-    non-finite samples, or a constant record.
+    X is (n_records, n_samples); reasons: non-finite samples, or a constant record.
     """
     X = np.asarray(X, dtype=np.float64)
     out = {}
@@ -135,10 +134,9 @@ class SignalFeature(TransformerMixin, BaseEstimator):
 class SynchronousMixin:
     """Parameters and preparation of the synchronous signals.
 
-    Parameters and preparation of the synchronous signals (needs constant speed with
-    ``samples_per_rev`` = fs / shaft_frequency an integer; for a varying speed resample to the
-    angle domain first with :func:`gearbench.signals.angular_resample` and pass the angle-domain
-    records with ``samples_per_rev`` = points per revolution).
+    Needs constant speed with ``samples_per_rev`` = fs / shaft_frequency an integer; for a varying
+    speed resample to the angle domain first with :func:`gearbench.signals.angular_resample` and
+    pass the angle-domain records with ``samples_per_rev`` = points per revolution.
 
     signal: "raw" (as given), "tsa" (mean of the complete revolutions, cut from sample 0),
     "difference" (TSA − regular: mean, ``shaft_orders``, mesh harmonics and ±``n_sidebands``

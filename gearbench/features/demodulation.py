@@ -89,8 +89,7 @@ def demodulation_features(tsa_spectrum: np.ndarray, points_per_rev: int, n_teeth
                           half_band: int) -> dict:
     """{output: (n_records,)} of the table in the module docstring, from the rfft of the TSA.
 
-    {output: (n_records,)} of the table in the module docstring, from the rfft of the TSA
-    (``harmonic``: h, or "dominant" for each record's dominant mesh harmonic).
+    ``harmonic``: h, or "dominant" for each record's dominant mesh harmonic.
     """
     if harmonic != "dominant":
         return _one_harmonic(tsa_spectrum, points_per_rev, n_teeth, harmonic, half_band)

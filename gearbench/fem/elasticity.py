@@ -58,8 +58,8 @@ class ElasticModel:
               fixed_boundary=None, fixed_dofs=None, order: int = 2) -> ElasticModel:
         """Assemble K, fix the boundary dofs and factorise K_ff (SuperLU).
 
-        Assemble K, fix the dofs of the boundary facets whose midpoints (2, n) satisfy
-        ``fixed_boundary`` (callable → bool mask) and the ``fixed_dofs``, factorise K_ff (SuperLU).
+        The fixed dofs: those of the boundary facets whose midpoints (2, n) satisfy
+        ``fixed_boundary`` (callable → bool mask), and the ``fixed_dofs``.
         """
         skfem = _skfem()
         from scipy.sparse.linalg import splu

@@ -294,9 +294,8 @@ def tooth_compliance(system: GearSystem, member: str = "pinion", s=None, crack: 
 def _crack_constraints(tri, model: ElasticModel, crack_xy):
     """Sparse B (n_pairs, n_dofs): the normal opening of each pair of coincident crack-face nodes.
 
-    Sparse B (n_pairs, n_dofs): B·u = normal opening of each pair of coincident crack-face nodes
-    (vertices and the mid-side nodes of the crack edges; the tip is shared), the normal pointing
-    from the − face to the + face.
+    B·u = normal opening of each pair of coincident crack-face nodes (vertices and the mid-side
+    nodes of the crack edges; the tip is shared), the normal pointing from the − face to the + face.
     """
     from scipy.sparse import coo_matrix
 

@@ -97,8 +97,8 @@ def demodulate_envelope(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def narrowband_demodulation(s, carrier_order: int, half_band: int) -> Demodulated:
     """Amplitude and phase modulation of the synchronous record(s) ``s`` around order ``carrier_order``.
 
-    Amplitude and phase modulation of the synchronous record(s) ``s`` (n_records, P) or (P,)
-    around order ``carrier_order`` (= h·Z) within ±``half_band`` orders (see the module docstring).
+    ``s`` is (n_records, P) or (P,); the carrier order is h·Z, the band ±``half_band`` orders (see
+    the module docstring).
 
     ``s`` holds exactly one revolution per row (a TSA); orders are DFT bins.
     """

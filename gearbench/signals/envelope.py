@@ -38,8 +38,7 @@ def check_frequency_band(band, fs: float, name: str = "band") -> tuple[float, fl
 def band_mask(n: int, fs: float, lo, hi) -> np.ndarray:
     """Boolean rfft-bin mask (…, n//2+1) of f_lo <= f_b < f_hi.
 
-    Boolean rfft-bin mask (…, n//2+1) of f_lo <= f_b < f_hi (f_hi = fs/2 includes Nyquist), DC out;
-    ``lo``/``hi`` may be arrays (one band per record).
+    f_hi = fs/2 includes Nyquist; DC out; ``lo``/``hi`` may be arrays (one band per record).
     """
     f = np.fft.rfftfreq(n, 1.0 / fs)
     lo = np.asarray(lo, dtype=np.float64)[..., None]

@@ -69,9 +69,9 @@ def order_mask(n_samples: int, n_revs: int, n_teeth: int, *, mesh: bool = True, 
                shaft_orders=(), dc: bool = False) -> np.ndarray:
     """Boolean mask over the rfft bins of the regular meshing components of a record.
 
-    Boolean mask over the rfft bins of a record of ``n_revs`` revolutions (bin b = order b/n_revs)
-    selecting: the mean (``dc``), the ``shaft_orders``, the mesh harmonics k·Z (``mesh``) and their
-    sidebands k·Z ± m for m = 1..n_sidebands, all up to the Nyquist order.
+    Bin b is order b/n_revs of a record of ``n_revs`` revolutions.  Selected: the mean (``dc``), the
+    ``shaft_orders``, the mesh harmonics k·Z (``mesh``) and their sidebands k·Z ± m for m =
+    1..n_sidebands, all up to the Nyquist order.
     """
     n_samples = v.integer("n_samples", n_samples, lo=2)
     n_revs = v.integer("n_revs", n_revs, lo=1)
@@ -211,9 +211,9 @@ def ar_residual(x, a, *, mode: str = "valid") -> np.ndarray:
 def ljung_box(e, lags: int = 20):
     """Ljung–Box portmanteau statistic Q and its p-value.
 
-    Ljung–Box portmanteau statistic Q = N(N+2) Σ_{k=1}^{h} ρ_k² / (N − k) and its p-value
-    against χ²(h) (white noise gives Q ≈ h).  ρ_k: normalised autocorrelation of the mean-removed
-    record.  Returns (Q, p) arrays of shape (n_records,) (scalars for 1-D input).
+    Q = N(N+2) Σ_{k=1}^{h} ρ_k² / (N − k), p-value against χ²(h) (white noise gives Q ≈ h).  ρ_k:
+    normalised autocorrelation of the mean-removed record.  Returns (Q, p) arrays of shape
+    (n_records,) (scalars for 1-D input).
     """
     from scipy.stats import chi2
     ea, one_d = as_records("e", e, min_length=3)

@@ -178,8 +178,8 @@ class MeshGrid:
     def evaluate(self, coef, angle, segment=None) -> np.ndarray:
         """Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef``.
 
-        Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef`` (..., n_cells,
-        DEGREE + 1); ``segment`` forces the segment of each angle (one-sided values at breakpoints).
+        ``coef`` is (..., n_cells, DEGREE + 1); ``segment`` forces the segment of each angle (one-sided
+        values at breakpoints).
         """
         angle = np.atleast_1d(np.asarray(angle, dtype=float))
         seg = self.segment_of(angle) if segment is None else np.broadcast_to(np.asarray(segment), angle.shape)
@@ -267,8 +267,7 @@ class MeshStiffness:
     def km_at(self, angle, case: int = 0) -> np.ndarray:
         """Km (N/m) at pinion angles ``angle`` (rad).
 
-        Km (N/m) at pinion angles ``angle`` (rad) from the spline between the breakpoints
-        (right-continuous at a breakpoint).
+        From the spline between the breakpoints (right-continuous at a breakpoint).
         """
         return self.grid.evaluate(self.grid.coefficients(self.km[case]), angle)
 

@@ -56,7 +56,7 @@ def simulated_feature_grid(depths_mm, speed_rpm: float, load_nm: float, *, featu
     settings = gb.SimulationSettings(model=model, revolutions=revolutions + 1, drop_revolutions=1,
                                      fs=fs, points_per_mesh=50, n_slices=10)
     recs = gb.simulate(system, cracks, settings)
-    spr = int(round(fs * 60 / speed_rpm))
+    spr = round(float(fs * 60 / speed_rpm))
     rng = np.random.default_rng([random_state, int(speed_rpm), int(load_nm * 1000)])
     x = np.stack([add_noise(r.yp[: revolutions * spr], snr_db, rng) for r in recs for _ in range(draws)])
     fe = StandardFeatures(fs=fs, shaft_frequency=speed_rpm / 60.0, n_teeth=system.pinion.n_teeth)
@@ -133,8 +133,10 @@ class PhysicsInverseDepth(RegressorMixin, BaseEstimator):
         return grid
 
     def fit(self, X, y=None):
-        """Learn the healthy spread of each feature (rows with y == 0; all rows without y) and
-        simulate the operating points of X; the depth labels are not used."""
+        """Learn the healthy spread of each feature and simulate the operating points of X.
+
+        Healthy spread: rows with y == 0 (all rows without y); the depth labels are not used.
+        """
         if self.mode not in ("fit", "calibrated"):
             raise ValueError(f"mode = {self.mode!r} is not one of ['calibrated', 'fit']")
         depths = np.asarray(self.depths_mm, dtype=float)

@@ -1,5 +1,7 @@
-"""Learned maintenance policies: PPO on a scaled observation history (stable-baselines3), or a recurrent
-PPO (sb3-contrib ``RecurrentPPO``, an LSTM policy), trained on the feature banks of several noise seeds.
+"""Learned maintenance policies: PPO or recurrent PPO on a scaled observation history.
+
+PPO on a scaled observation history (stable-baselines3), or a recurrent PPO (sb3-contrib
+``RecurrentPPO``, an LSTM policy), trained on the feature banks of several noise seeds.
 
 Model files hold no pickle
 --------------------------
@@ -63,9 +65,12 @@ def _int_field(meta: dict, key: str, lo: int, hi: int, where: str) -> int:
 
 
 def read_spec(path) -> dict:
-    """The validated metadata of a model (``ValueError`` naming the file and field on anything unexpected):
-    the format checks of :func:`gearbench.envs.model_files.read_metadata`, then every field this module
-    rebuilds a network from."""
+    """The validated metadata of a model.
+
+    ``ValueError`` naming the file and field on anything unexpected: the format checks of
+    :func:`gearbench.envs.model_files.read_metadata`, then every field this module rebuilds a network
+    from.
+    """
     meta = model_files.read_metadata(path)
     w = str(model_files.paths(path)[1])
     if meta.get("algo") not in ALGOS:
@@ -113,8 +118,10 @@ def _build_policy(meta: dict):
 
 
 def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
-    """Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``
-    (:func:`gearbench.envs.model_files.save`)."""
+    """Write ``policy`` (an sb3 policy object) as ``<path>.npz`` + ``<path>.json``.
+
+    Uses :func:`gearbench.envs.model_files.save`.
+    """
     arrays = {k: t.detach().cpu().numpy() for k, t in policy.state_dict().items()}
     npz, js = model_files.save(path, arrays, meta)
     read_spec(js)  # what we write must be what we accept
@@ -122,8 +129,10 @@ def save_model(policy, path, meta: dict) -> tuple[Path, Path]:
 
 
 def load_model(path):
-    """(sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`; nothing in the
-    files is unpickled or executed (see the module doc)."""
+    """(sb3 policy object in eval mode, metadata) of a model written by :func:`save_model`.
+
+    Nothing in the files is unpickled or executed (see the module doc).
+    """
     meta = read_spec(path)
     arrays, _ = model_files.load(path)
     import torch
@@ -147,8 +156,10 @@ def load_model(path):
 
 # ---------------------------------------------------------------------------------------------- the policy
 class LearnedPolicy(Policy):
-    """A trained model (:func:`load_model`) acting greedily (most probable action) on the
-    :class:`~gearbench.envs.wrappers.ObservationHistory` of its metadata."""
+    """A trained model (:func:`load_model`) acting greedily (most probable action).
+
+    It acts on the :class:`~gearbench.envs.wrappers.ObservationHistory` of its metadata.
+    """
 
     name = "learned"
 
@@ -243,9 +254,9 @@ def train(out, env_kwargs: dict | None = None, total_timesteps: int = 6_000_000,
     venv = VecNormalize(base, norm_obs=False, norm_reward=True, gamma=hp["gamma"]) if hp["normalize_reward"] else base
     act = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[hp["activation"]]
     pkw = {"net_arch": list(hp["net_arch"]), "activation_fn": act}
-    common = dict(n_steps=hp["n_steps"], batch_size=hp["batch_size"], n_epochs=hp["n_epochs"], gamma=hp["gamma"],
-                  gae_lambda=hp["gae_lambda"], learning_rate=hp["learning_rate"], ent_coef=hp["ent_coef"],
-                  clip_range=hp["clip_range"], seed=seed, device="cpu", verbose=0)
+    common = {"n_steps": hp["n_steps"], "batch_size": hp["batch_size"], "n_epochs": hp["n_epochs"],
+              "gamma": hp["gamma"], "gae_lambda": hp["gae_lambda"], "learning_rate": hp["learning_rate"],
+              "ent_coef": hp["ent_coef"], "clip_range": hp["clip_range"], "seed": seed, "device": "cpu", "verbose": 0}
     if hp["algo"] == "RecurrentPPO":
         from sb3_contrib import RecurrentPPO
 
@@ -269,7 +280,7 @@ def train(out, env_kwargs: dict | None = None, total_timesteps: int = 6_000_000,
     meta = {"algo": hp["algo"], "network": net, "observation": obs_spec,
             "obs_size": int(math.prod(model.observation_space.shape)), "n_actions": int(model.action_space.n),
             "env": {k: v for k, v in env_params.items() if k != "bank_key"}, "training": record}
-    npz, js = save_model(model.policy, out, meta)
+    npz, _js = save_model(model.policy, out, meta)
     record["model"] = str(npz.with_suffix(""))
     return record
 

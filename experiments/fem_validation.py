@@ -299,7 +299,7 @@ def summary(sets, cracks, km4, worst) -> str:
                      f"{np.abs(errs[('parallel', 'base', 'crossing')]).max():.1f} %.")
     for name, (fem_d, _pem_d, summ) in cracks.items():
         sy = gb.presets.get(name)
-        dv = [v for v in summ if (v[0], v[1]) == (sy.root_model, sy.crack_start) and v[2] == DEFAULT_METHOD][0]
+        dv = next(v for v in summ if (v[0], v[1]) == (sy.root_model, sy.crack_start) and v[2] == DEFAULT_METHOD)
         best = min(summ, key=lambda v: np.nanmax(summ[v]))
         lines.append(f"- Set {name}, cracked: default (method {DEFAULT_METHOD}) differs from the FEM's stiffness "
                      "change by at most "

@@ -50,8 +50,10 @@ def pid_alive(pid: int) -> bool:
 
 
 def is_stale_temporary(name: str) -> bool:
-    """Whether ``name`` is a temporary of a writer that no longer runs (a process of this host
-    that has exited).  Temporaries of live processes and of other hosts are never stale."""
+    """Whether ``name`` is a temporary of a writer that no longer runs (a process of this host that has exited).
+
+    Temporaries of live processes and of other hosts are never stale.
+    """
     m = _TEMPORARY.match(name)
     if m:
         return m["host"] == socket.gethostname() and not pid_alive(int(m["pid"]))
@@ -121,9 +123,11 @@ def sha256_file(path) -> str:
 
 
 def validated_toml(path, model, what: str, table: str | None = None):
-    """Read a TOML file and validate it with the pydantic ``model``; every failure is a ValueError
-    naming the file and, for invalid content, each offending key (``what``: e.g. "benchmark config").
-    ``table``: validate only that top-level table when present."""
+    """Read a TOML file and validate it with the pydantic ``model``.
+
+    Every failure is a ValueError naming the file and, for invalid content, each offending key
+    (``what``: e.g. "benchmark config"). ``table``: validate only that top-level table when present.
+    """
     import tomllib
 
     from pydantic import ValidationError
@@ -184,8 +188,10 @@ def total_memory() -> int:
 
 
 def available_memory() -> int:
-    """Memory available to a new allocation without swapping (Linux ``MemAvailable``; elsewhere the
-    physical memory), in bytes."""
+    """Memory available to a new allocation without swapping, in bytes.
+
+    Linux ``MemAvailable``; elsewhere the physical memory.
+    """
     try:
         with open("/proc/meminfo") as f:
             for line in f:

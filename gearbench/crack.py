@@ -99,6 +99,7 @@ class Crack:
 
     @property
     def is_healthy(self) -> bool:
+        """Whether the crack is absent: zero depth or zero length."""
         return self.depth == 0.0 or (self.length is not None and self.length == 0.0)
 
     def check_against(self, face_width: float, root_half_thickness: float) -> None:
@@ -144,6 +145,7 @@ class Crack:
         return 100.0 * self.depth / reference_thickness
 
     def describe(self) -> str:
+        """Short text of the crack (depth, angle, length and end depth in mm and degrees)."""
         parts = [f"q0={self.depth * 1e3:.4g} mm", f"angle={math.degrees(self.angle):.4g} deg"]
         if self.length is not None:
             parts.append(f"Wc={self.length * 1e3:.4g} mm")
@@ -155,7 +157,7 @@ class Crack:
 def _depth_and_length_q2(q0_mm: float, face_width_mm: float) -> float:
     """q2 (mm) of the depth_and_length scenario at depth q0 once Wc = W (interpolated, see doc)."""
     threshold = face_width_mm / LENGTH_PER_DEPTH
-    keys = np.array([threshold] + sorted(PAPER2_Q2_MM))
+    keys = np.array([threshold, *sorted(PAPER2_Q2_MM)])
     vals = np.array([0.0] + [PAPER2_Q2_MM[k] for k in sorted(PAPER2_Q2_MM)])
     if face_width_mm != 20.0:
         # The table belongs to W = 20 mm; for another width scale depths by W/20.
@@ -170,9 +172,11 @@ def _depth_and_length_q2(q0_mm: float, face_width_mm: float) -> float:
 
 def along(scenario: str, depth: float, *, face_width: float = 20e-3,
           angle: float = DEFAULT_ANGLE, max_depth: float = PARABOLIC_LENGTH_PROGRESS) -> Crack:
-    """The crack of ``scenario`` at progress ``depth`` (m): the maximum depth q0 for ``uniform``,
-    ``parabolic_depth`` and ``depth_and_length``; for ``parabolic_length`` the progress parameter
-    p with Wc = W·p/``max_depth`` (default the fixed p_full, see module doc).
+    """The crack of ``scenario`` at progress ``depth`` (m).
+
+    The maximum depth q0 for ``uniform``, ``parabolic_depth`` and ``depth_and_length``; for
+    ``parabolic_length`` the progress parameter p with Wc = W·p/``max_depth`` (default the fixed
+    p_full, see module doc).
     """
     v.choice("scenario", scenario, set(SCENARIOS))
     v.non_negative("depth", depth)

@@ -28,6 +28,7 @@ functions of (spec, shard index), so local processes and a Dask cluster give the
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import io
@@ -151,9 +152,12 @@ class DatasetSpec(BaseModel):
 
     @model_validator(mode="after")
     def _below_nyquist(self):
-        """The highest frequency the standard features look at, the last sideband of the last mesh
+        """Check that the highest frequency of the standard features lies below fs/2 at every speed.
+
+        The highest frequency the standard features look at, the last sideband of the last mesh
         harmonic (n_harmonics·Z + n_sidebands)·f_shaft of :class:`gearbench.features.StandardFeatures`,
-        must lie below fs/2 at every speed (so must the mesh frequency itself)."""
+        must lie below fs/2 at every speed (so must the mesh frequency itself).
+        """
         import inspect
 
         from .features import StandardFeatures
@@ -183,20 +187,26 @@ class DatasetSpec(BaseModel):
 
     # -- identity --------------------------------------------------------------------------
     def canonical_json(self) -> str:
+        """Canonical JSON of the spec (sorted keys, no spaces): the input of its content hash."""
         return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
 
     def simulation_settings(self) -> SimulationSettings:
-        """Settings of the noise-free simulation of one shard: ``revolutions`` kept, one more for the random
-        phase (when on) and one dropped transient revolution (the rest of the settings: the simulator's
-        defaults, e.g. the periodic steady state repeated once reached)."""
+        """Settings of the noise-free simulation of one shard.
+
+        ``revolutions`` kept, one more for the random phase (when on) and one dropped transient
+        revolution (the rest of the settings: the simulator's defaults, e.g. the periodic steady state
+        repeated once reached).
+        """
         extra = 1 if self.variability.random_phase else 0
         return SimulationSettings(model=self.model, method=self.method, revolutions=self.revolutions + extra + 1,
                                   drop_revolutions=1, fs=self.fs, points_per_mesh=self.points_per_mesh,
                                   n_slices=self.n_slices)
 
     def content_hash(self) -> str:
-        """SHA-256 of the canonical spec and the digest of its simulation settings (which holds
-        ``SIMULATOR_VERSION``)."""
+        """SHA-256 of the canonical spec and the digest of its simulation settings.
+
+        The digest of the simulation settings holds ``SIMULATOR_VERSION``.
+        """
         h = hashlib.sha256()
         h.update(self.canonical_json().encode())
         h.update(self.simulation_settings().digest().encode())
@@ -204,6 +214,7 @@ class DatasetSpec(BaseModel):
 
     @property
     def folder_name(self) -> str:
+        """Dataset folder name: ``<name>-<first 12 hex digits of the content hash>``."""
         return f"{self.name}-{self.content_hash()[:12]}"
 
     # -- layout ----------------------------------------------------------------------------
@@ -213,14 +224,17 @@ class DatasetSpec(BaseModel):
 
     @property
     def records_per_shard(self) -> int:
+        """Records per shard: scenarios × depths × SNRs × draws."""
         return len(self.scenarios) * len(self.depths_mm) * len(self.snr_db) * self.draws
 
     @property
     def n_records(self) -> int:
+        """Records of the whole dataset: shards × records per shard."""
         return len(self.shards()) * self.records_per_shard
 
     def samples_per_revolution(self, speed_rpm: float) -> int:
-        return int(round(self.fs * 60.0 / speed_rpm))
+        """Samples per pinion revolution at ``speed_rpm``: fs·60/speed rounded to an integer."""
+        return round(float(self.fs * 60.0 / speed_rpm))
 
 
 def load_spec(path) -> DatasetSpec:
@@ -243,6 +257,7 @@ class Unit:
     tooth_factors: tuple
 
     def system(self, spec: DatasetSpec, speed_rpm: float, load_nm: float):
+        """Gear system of this unit at ``speed_rpm`` (rpm) and ``load_nm`` (N m): the preset with its factors."""
         base = presets.get(spec.preset)
         mat = base.material
         from .presets import Material
@@ -293,8 +308,11 @@ def with_tooth_factors(ms, factors):
 
 
 def shard_cases(spec: DatasetSpec, shard: int):
-    """(system, cracks, labels) of one shard: its unit's gear system at its speed and load, the crack
-    of every (scenario, progress) of the spec (None for progress 0) and the (scenario, progress_mm) labels."""
+    """(system, cracks, labels) of one shard.
+
+    Its unit's gear system at its speed and load, the crack of every (scenario, progress) of the spec (None
+    for progress 0) and the (scenario, progress_mm) labels.
+    """
     unit_index, speed, load = spec.shards()[shard]
     unit = make_unit(spec, unit_index)
     system = unit.system(spec, speed, load)
@@ -374,7 +392,8 @@ class DatasetIntegrityError(ValueError):
     """A dataset folder whose files are missing or do not match their digests.
 
     ``problems``: the :class:`Problem` of each bad shard or file; ``repair``: the command that
-    repairs the folder (``gearbench dataset build`` rebuilds exactly the bad shards)."""
+    repairs the folder (``gearbench dataset build`` rebuilds exactly the bad shards).
+    """
 
     def __init__(self, folder, problems, repair: str):
         self.folder, self.problems, self.repair = Path(folder), list(problems), repair
@@ -384,14 +403,19 @@ class DatasetIntegrityError(ValueError):
 
 
 class DatasetStorageError(OSError):
-    """An operating-system error while writing a dataset (read-only folder, full disk), with the
-    path and what to do in its message."""
+    """An operating-system error while writing a dataset.
+
+    Raised for a read-only folder or a full disk; the message gives the path and what to do.
+    """
 
 
 @dataclass(frozen=True)
 class Problem:
-    """One bad file or shard: ``where`` is ``"shard 00003"``, ``"manifest.json"``, ``"spec.json"`` or
-    ``"recordings.parquet"``."""
+    """One bad file or shard of a dataset.
+
+    ``where`` is ``"shard 00003"``, ``"manifest.json"``, ``"spec.json"`` or
+    ``"recordings.parquet"``.
+    """
 
     where: str
     what: str
@@ -425,8 +449,10 @@ def repair_command(folder, spec_known: bool = True) -> str:
 
 
 class _Record:
-    """Which files were already hashed: ``verified.json`` maps a file's relative path to its
-    (size, mtime_ns, ctime_ns, inode) and the SHA-256 it matched.
+    """Which files were already hashed (the verification record ``verified.json``).
+
+    ``verified.json`` maps a file's relative path to its (size, mtime_ns, ctime_ns, inode) and the
+    SHA-256 it matched.
 
     A later verification skips hashing a file only when its stat key is unchanged *and* the digest
     it must match is the recorded one.  Any write to a file, a ``touch`` that restores its mtime, a
@@ -533,8 +559,11 @@ class _ShardCheck:
 
 def _verify_shard(folder: Path, spec_hash: str, shard: int, record: _Record, tally: _Tally,
                   expected_index_sha: str | None = None) -> _ShardCheck:
-    """Check shard ``shard`` against its own ``shard.json`` (and that file against the manifest's
-    digest when given): every listed file present with its size and SHA-256, nothing else."""
+    """Check shard ``shard`` against its own ``shard.json``.
+
+    ``shard.json`` itself is checked against the manifest's digest when given.  Every listed file must be
+    present with its size and SHA-256, nothing else.
+    """
     d = _shard_dir(folder, shard)
     chk = _ShardCheck(shard, [])
     if not d.is_dir():
@@ -639,23 +668,30 @@ class VerifyReport:
 
     @property
     def ok(self) -> bool:
+        """Whether no problem was found."""
         return not self.problems
 
     @property
     def bad_shards(self) -> list[int]:
+        """Sorted indices of the shards with a problem."""
         return sorted({p.shard for p in self.problems if p.shard is not None})
 
     @property
     def repair(self) -> str:
+        """Command that repairs the dataset."""
         return repair_command(self.folder, self.spec is not None)
 
     def error(self) -> DatasetIntegrityError:
+        """The :class:`DatasetIntegrityError` naming every problem and the repair command."""
         return DatasetIntegrityError(self.folder, self.problems, self.repair)
 
 
 def _spec_of(folder: Path, manifest: dict | None, problems: list) -> DatasetSpec | None:
-    """The spec of a dataset folder: from the (verified) manifest, else from ``spec.json`` when its
-    content hash names the folder; None (with a problem) when neither is usable."""
+    """The spec of a dataset folder, or None (with a problem) when none is usable.
+
+    From the (verified) manifest, else from ``spec.json`` when its content hash names the folder;
+    None (with a problem) when neither is usable.
+    """
     from pydantic import ValidationError
 
     if manifest is not None:
@@ -694,8 +730,10 @@ def _spec_of(folder: Path, manifest: dict | None, problems: list) -> DatasetSpec
 
 
 def verify(folder, *, spec: DatasetSpec | None = None, full: bool = False) -> VerifyReport:
-    """Check every file of a dataset folder against its SHA-256 (``manifest.json`` → ``spec.json``,
-    ``recordings.parquet`` and each shard's ``shard.json`` → its Zarr chunks and rows table).
+    """Check every file of a dataset folder against its SHA-256.
+
+    ``manifest.json`` → ``spec.json``, ``recordings.parquet`` and each shard's ``shard.json`` → its
+    Zarr chunks and rows table.
 
     full : hash every file; by default a file whose stat key matches the verification record
         (see :class:`_Record`) is not hashed again.
@@ -750,8 +788,10 @@ def verify(folder, *, spec: DatasetSpec | None = None, full: bool = False) -> Ve
 
 
 def require_dataset_folder(folder) -> Path:
-    """``folder`` as a Path if it looks like a dataset folder (holds spec.json or manifest.json), else a
-    ValueError saying what to give instead."""
+    """``folder`` as a Path if it looks like a dataset folder, else a ValueError.
+
+    A dataset folder holds spec.json or manifest.json; the ValueError says what to give instead.
+    """
     folder = Path(folder)
     if not ((folder / "spec.json").exists() or (folder / "manifest.json").exists()):
         raise ValueError(f"{folder} is a folder but not a dataset folder (no spec.json or manifest.json): give a "
@@ -760,15 +800,16 @@ def require_dataset_folder(folder) -> Path:
 
 
 def spec_of_folder(folder) -> DatasetSpec:
-    """The spec stored in a dataset folder (its verified manifest, or ``spec.json`` when its hash names
-    the folder): what ``gearbench dataset build FOLDER`` rebuilds."""
+    """The spec stored in a dataset folder.
+
+    From its verified manifest, or from ``spec.json`` when its hash names the folder: what
+    ``gearbench dataset build FOLDER`` rebuilds.
+    """
     folder = require_dataset_folder(folder)
     problems = []
     manifest = None
-    try:
+    with contextlib.suppress(OSError):
         manifest, _ = _parse_manifest((folder / "manifest.json").read_bytes())
-    except OSError:
-        pass
     spec = _spec_of(folder, manifest, problems)
     if spec is None:
         if manifest is not None:
@@ -779,10 +820,13 @@ def spec_of_folder(folder) -> DatasetSpec:
 
 # -- sizes ---------------------------------------------------------------------------------------
 def estimate_bytes(spec: DatasetSpec) -> int:
-    """Upper estimate of a built dataset's disk usage (bytes): each shard's float32 samples rounded up
-    to whole 4 KiB blocks (zstd saves about 15 % on noisy signals, not counted), 128 bytes of table
-    rows per recording (shard table and ``recordings.parquet``), 32 KiB of tables, metadata and
-    folders per shard and 64 KiB for the dataset's own files."""
+    """Upper estimate of a built dataset's disk usage (bytes).
+
+    Each shard's float32 samples rounded up to whole 4 KiB blocks (zstd saves about 15 % on noisy
+    signals, not counted), 128 bytes of table rows per recording (shard table and
+    ``recordings.parquet``), 32 KiB of tables, metadata and folders per shard and 64 KiB for the
+    dataset's own files.
+    """
     block = 4096
     total = 0
     for speed in spec.speeds_rpm:
@@ -801,9 +845,11 @@ def _size(n: float) -> str:
 
 
 def max_dataset_bytes(root) -> tuple[int, str]:
-    """The size limit of a new dataset under ``root`` (bytes) and where it comes from: the
-    ``GEARBENCH_DATASET_MAX_GB`` environment variable, else a quarter of the free disk at ``root``
-    or of the physical memory, the smaller."""
+    """The size limit of a new dataset under ``root`` (bytes) and where it comes from.
+
+    The ``GEARBENCH_DATASET_MAX_GB`` environment variable, else a quarter of the free disk at
+    ``root`` or of the physical memory, the smaller.
+    """
     env = os.environ.get(MAX_GB_ENV)
     if env is not None:
         try:
@@ -819,8 +865,11 @@ def max_dataset_bytes(root) -> tuple[int, str]:
 
 
 def check_size(spec: DatasetSpec, root, max_bytes: float | None = None) -> int:
-    """Refuse (ValueError with the estimate) a dataset whose :func:`estimate_bytes` exceeds the limit:
-    ``max_bytes``, else :func:`max_dataset_bytes`.  Returns the estimate."""
+    """Refuse a dataset whose :func:`estimate_bytes` exceeds the limit; return the estimate.
+
+    Refuse (ValueError with the estimate) a dataset whose :func:`estimate_bytes` exceeds the limit:
+    ``max_bytes``, else :func:`max_dataset_bytes`.  Returns the estimate.
+    """
     est = estimate_bytes(spec)
     if max_bytes is not None:
         if not (math.isfinite(max_bytes) and max_bytes > 0):
@@ -839,8 +888,11 @@ def check_size(spec: DatasetSpec, root, max_bytes: float | None = None) -> int:
 
 # -- writing ------------------------------------------------------------------------------------
 def _write_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec_hash: str) -> str:
-    """Write one shard atomically (:func:`_stage_shard`, then :func:`_install_shard`); returns the
-    SHA-256 of the decoded signals."""
+    """Write one shard atomically; return the SHA-256 of the decoded signals.
+
+    Write one shard atomically (:func:`_stage_shard`, then :func:`_install_shard`); returns the
+    SHA-256 of the decoded signals.
+    """
     tmp, index_bytes = _stage_shard(folder, shard, signals, rows, spec_hash)
     try:
         _install_shard(tmp, _shard_dir(folder, shard), index_bytes, spec_hash)
@@ -851,9 +903,11 @@ def _write_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec
 
 
 def _stage_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec_hash: str) -> tuple[Path, bytes]:
-    """Write a complete shard into a temporary folder of this process: Zarr signals (read back and
-    checked), the rows table and ``shard.json`` (size and SHA-256 of every file).  Returns the
-    temporary folder and the bytes of its ``shard.json``."""
+    """Write a complete shard into a temporary folder of this process.
+
+    Zarr signals (read back and checked), the rows table and ``shard.json`` (size and SHA-256 of
+    every file).  Returns the temporary folder and the bytes of its ``shard.json``.
+    """
     import pandas as pd
     import zarr
     from zarr.codecs import ZstdCodec
@@ -884,10 +938,12 @@ def _stage_shard(folder: Path, shard: int, signals: np.ndarray, rows: list, spec
 
 
 def _install_shard(tmp: Path, final: Path, index_bytes: bytes, spec_hash: str) -> None:
-    """Rename the finished shard ``tmp`` onto ``final``.  When another writer got there first (the
-    rename fails on a non-empty folder), its shard is kept if it is identical to ours and verifies
-    (shards are pure functions of the spec, so it should be); a damaged one is moved aside and
-    replaced."""
+    """Rename the finished shard ``tmp`` onto ``final``.
+
+    When another writer got there first (the rename fails on a non-empty folder), its shard is kept
+    if it is identical to ours and verifies (shards are pure functions of the spec, so it should
+    be); a damaged one is moved aside and replaced.
+    """
     shard = int(final.name)
     for _attempt in range(10):
         try:
@@ -914,8 +970,11 @@ def _same_shard(final: Path, shard: int, index_bytes: bytes, spec_hash: str) -> 
 
 
 def _discard(path: Path) -> None:
-    """Remove a file or folder so that its name is free at once: a folder is first renamed to a
-    temporary of this process (deleted next), so no reader sees it half-deleted."""
+    """Remove a file or folder so that its name is free at once.
+
+    A folder is first renamed to a temporary of this process (deleted next), so no reader sees it
+    half-deleted.
+    """
     try:
         if path.is_dir() and not path.is_symlink():
             trash = temporary_dir(path.parent, path.name)
@@ -933,7 +992,8 @@ def _die_with_parent(parent_pid: int) -> None:
     On Linux the kernel sends SIGKILL at the parent's death (``prctl(PR_SET_PDEATHSIG)``), even in
     the middle of a numba kernel; elsewhere (and as a fallback) a daemon thread polls the parent pid
     every half second.  A worker whose parent is already gone exits at once.  Ctrl-C is left to
-    the parent, which stops the workers itself."""
+    the parent, which stops the workers itself.
+    """
     import signal
     import sys
     import threading
@@ -1101,8 +1161,11 @@ def _run_builds(spec_json, folder, todo, n_total, workers, scheduler, client, pr
 
 
 class _WorkersDidNotStart(RuntimeError):
-    """The spawned worker processes died before finishing any shard (typically: the calling script is re-run
-    by every spawned worker because it has no ``if __name__ == "__main__":`` guard, or it is read from stdin)."""
+    """The spawned worker processes died before finishing any shard.
+
+    Typically: the calling script is re-run by every spawned worker because it has no ``if __name__ ==
+    "__main__":`` guard, or it is read from stdin.
+    """
 
 
 def _build_processes(spec_json, folder, todo, n, bar):
@@ -1165,8 +1228,10 @@ def _read_verified(path: Path, size: int, sha: str) -> bytes:
 
 
 def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
-    """Write ``recordings.parquet`` and ``manifest.json`` from shards that verify (each rows table
-    read, checked against its digest and parsed from the same bytes)."""
+    """Write ``recordings.parquet`` and ``manifest.json`` from shards that verify.
+
+    Each rows table is read, checked against its digest and parsed from the same bytes.
+    """
     import pandas as pd
 
     spec_hash = spec.content_hash()
@@ -1203,7 +1268,7 @@ def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
         write_bytes(folder / "spec.json", spec_bytes)
     write_bytes(folder / "recordings.parquet", recordings)
     manifest = {"format": STORAGE_FORMAT, "name": spec.name, "spec_hash": spec_hash,
-                "simulator_version": SIMULATOR_VERSION, "n_records": int(len(meta)), "n_shards": len(index_sha),
+                "simulator_version": SIMULATOR_VERSION, "n_records": len(meta), "n_shards": len(index_sha),
                 "spec": spec.model_dump(mode="json"),
                 "files": {"spec.json": [len(spec_bytes), sha256_bytes(spec_bytes)],
                           "recordings.parquet": [len(recordings), sha256_bytes(recordings)]},
@@ -1216,8 +1281,10 @@ def _finish(spec: DatasetSpec, folder: Path, record: _Record) -> None:
 # -- reading ------------------------------------------------------------------------------------
 @dataclass
 class Dataset:
-    """A built, verified dataset: metadata table and signals loaded on demand (checked against their
-    digests as they are read)."""
+    """A built, verified dataset.
+
+    Metadata table and signals loaded on demand (checked against their digests as they are read).
+    """
 
     spec: DatasetSpec
     folder: Path
@@ -1227,9 +1294,11 @@ class Dataset:
 
     @classmethod
     def open(cls, folder, *, full: bool = False) -> Dataset:
-        """Open a finished dataset after :func:`verify` (``full``: hash every file, ignoring the
-        verification record); a damaged one raises :class:`DatasetIntegrityError` naming each bad
-        shard or file and the repair command."""
+        """Open a finished dataset after :func:`verify`.
+
+        ``full``: hash every file, ignoring the verification record.  A damaged dataset raises
+        :class:`DatasetIntegrityError` naming each bad shard or file and the repair command.
+        """
         import pandas as pd
 
         folder = Path(folder)
@@ -1251,8 +1320,11 @@ class Dataset:
 
     @property
     def digest(self) -> str:
-        """Content digest of the finished dataset: SHA-256 of its manifest (which names the spec hash and
-        the SHA-256 of every file).  Derived caches (feature tables, residual caches) are keyed by it."""
+        """Content digest of the finished dataset: SHA-256 of its manifest.
+
+        The manifest names the spec hash and the SHA-256 of every file.  Derived caches (feature
+        tables, residual caches) are keyed by it.
+        """
         return self._digest
 
     def _damaged(self, shard: int, what: str) -> DatasetIntegrityError:
@@ -1260,9 +1332,11 @@ class Dataset:
                                      repair_command(self.folder))
 
     def shard_signals(self, shard: int) -> np.ndarray:
-        """float32 signals (records × samples) of one shard, decoded and checked against the
-        manifest's digest; the Zarr metadata is checked (float32, codecs bytes + zstd only) before
-        anything is decoded."""
+        """float32 signals (records × samples) of one shard, checked against the manifest's digest.
+
+        Decoded and checked against the manifest's digest; the Zarr metadata is checked (float32,
+        codecs bytes + zstd only) before anything is decoded.
+        """
         import zarr
 
         d = _shard_dir(self.folder, shard)
@@ -1327,4 +1401,5 @@ class Dataset:
 
 
 def build_and_open(spec: DatasetSpec, root="cache/datasets", **kw) -> Dataset:
+    """Build ``spec`` under ``root`` (see :func:`build`) and open it."""
     return Dataset.open(build(spec, root, **kw))

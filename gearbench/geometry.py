@@ -90,22 +90,22 @@ class Gear:
     # -- radii (m) ---------------------------------------------------------------------------
     @property
     def pitch_radius(self) -> float:
-        """r = m·N/2 (m)."""
+        """Pitch radius r = m·N/2 (m)."""
         return 0.5 * self.module * self.n_teeth
 
     @property
     def base_radius(self) -> float:
-        """rb = r·cos α0 (m)."""
+        """Base radius rb = r·cos α0 (m)."""
         return self.pitch_radius * math.cos(self.pressure_angle)
 
     @property
     def tip_radius(self) -> float:
-        """ra = r + ha*·m (m)."""
+        """Tip radius ra = r + ha*·m (m)."""
         return self.pitch_radius + self.addendum_coef * self.module
 
     @property
     def root_radius(self) -> float:
-        """rf = r − hf*·m (m)."""
+        """Root radius rf = r − hf*·m (m)."""
         return self.pitch_radius - self.dedendum_coef * self.module
 
     @property
@@ -162,8 +162,10 @@ class Gear:
 
     @property
     def root_half_angle(self) -> float:
-        """θ_root = x_c/r: half the angle the tooth spans on the root circle, where its fillets meet the
-        root circle (rad)."""
+        """θ_root = x_c/r: half the angle the tooth spans on the root circle (rad).
+
+        The angle is measured to the points where the fillets meet the root circle.
+        """
         return self._cutter_round()[0] / self.pitch_radius
 
     def fillet_points(self, n: int = 801):
@@ -241,12 +243,12 @@ class GearPair:
 
     @property
     def centre_distance(self) -> float:
-        """a = r1 + r2 (m), standard centre distance."""
+        """Standard centre distance a = r1 + r2 (m)."""
         return self.pinion.pitch_radius + self.gear.pitch_radius
 
     @property
     def base_pitch(self) -> float:
-        """pb = π·m·cos α0 (m)."""
+        """Base pitch pb = π·m·cos α0 (m)."""
         return math.pi * self.pinion.module * math.cos(self.pinion.pressure_angle)
 
     @property
@@ -289,7 +291,7 @@ class GearPair:
     @property
     def max_pairs(self) -> int:
         """Largest number of tooth pairs in contact at once, ceil(CR)."""
-        return int(math.ceil(self.contact_ratio - 1e-12))
+        return math.ceil(self.contact_ratio - 1e-12)
 
     def radii_at(self, s):
         """Contact radii (r_pinion, r_gear) of a contact point at LOA coordinate s (m)."""

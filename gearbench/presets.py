@@ -197,10 +197,12 @@ class GearSystem:
 
     @property
     def pinion(self) -> Gear:
+        """The pinion (driving gear) of the pair."""
         return self.pair.pinion
 
     @property
     def gear(self) -> Gear:
+        """The driven gear of the pair."""
         return self.pair.gear
 
     @property
@@ -225,7 +227,7 @@ class GearSystem:
 
     @property
     def equivalent_mass(self) -> float:
-        """me = mp·mg/(mp + mg) (kg)."""
+        """Equivalent mass me = mp·mg/(mp + mg) (kg)."""
         return self.mass_p * self.mass_g / (self.mass_p + self.mass_g)
 
     def with_(self, **changes) -> GearSystem:
@@ -242,18 +244,18 @@ class GearSystem:
 BORE_A = 10e-3
 BORE_B = (10e-3, 15e-3)
 #: Potential-energy modelling choices closest to the FEM reference (see the module doc).
-PEM_CHOICES = dict(root_model="trochoid", crack_start="root", fillet_angle="root", fillet_distance="contact")
+PEM_CHOICES = {"root_model": "trochoid", "crack_start": "root", "fillet_angle": "root", "fillet_distance": "contact"}
 
 
 def shaft_diameter(torque: float, shear_stress: float = 40e6) -> float:
-    """d = (16·T/(π·τ))^(1/3) (m): solid shaft of torsional shear stress τ (Pa) under T (N m)."""
+    """Diameter d = (16·T/(π·τ))^(1/3) (m) of a solid shaft of torsional shear stress τ (Pa) under T (N m)."""
     return (16 * torque / (math.pi * shear_stress)) ** (1 / 3)
 
 
 def _set_a() -> GearSystem:
     mm = 1e-3
     deg = math.pi / 180
-    common = dict(module=2 * mm, pressure_angle=20 * deg, face_width=20 * mm, bore_radius=BORE_A)
+    common = {"module": 2 * mm, "pressure_angle": 20 * deg, "face_width": 20 * mm, "bore_radius": BORE_A}
     pair = GearPair(Gear(n_teeth=25, **common), Gear(n_teeth=30, **common), driver="pinion")
     inertia_p, inertia_g = 0.96e-4, 2.0e-4
     return GearSystem(
@@ -277,7 +279,7 @@ def _set_a() -> GearSystem:
 def _set_b() -> GearSystem:
     mm = 1e-3
     deg = math.pi / 180
-    common = dict(module=1.5 * mm, pressure_angle=20 * deg, face_width=15 * mm)
+    common = {"module": 1.5 * mm, "pressure_angle": 20 * deg, "face_width": 15 * mm}
     pair = GearPair(Gear(n_teeth=36, bore_radius=BORE_B[0], **common),
                     Gear(n_teeth=90, bore_radius=BORE_B[1], **common), driver="pinion")
     mass_p, mass_g = 0.289, 1.789

@@ -13,6 +13,7 @@ SciPy is imported here, at the top: this module is for tests and scripts, not th
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -21,8 +22,10 @@ from scipy.optimize import brentq
 
 
 def angle_form_healthy(gear, alpha1, E, nu):
-    """Bending, shear, axial compliances (m/N, whole width) of a healthy tooth fixed at the base
-    circle: the angle form of Yang & Lin / Tian (seed-facts section 3)."""
+    """Bending, shear, axial compliances (m/N, whole width) of a healthy tooth fixed at the base circle.
+
+    The angle form of Yang & Lin / Tian (seed-facts section 3).
+    """
     a2 = gear.base_half_angle
     W = gear.face_width
     c1, s1 = math.cos(alpha1), math.sin(alpha1)
@@ -40,7 +43,7 @@ def angle_form_healthy(gear, alpha1, E, nu):
     def fa(a):
         return (a2 - a) * math.cos(a) * s1 ** 2 / (2 * E * W * den(a))
 
-    opts = dict(epsabs=0, epsrel=1e-11, limit=200)
+    opts = {"epsabs": 0, "epsrel": 1e-11, "limit": 200}
     return tuple(quad(f, -alpha1, a2, **opts)[0] for f in (fb, fs, fa))
 
 
@@ -54,6 +57,7 @@ class XFormTooth:
         self.a2 = self.gear.base_half_angle
 
     def profile(self, alpha):
+        """Involute point at load angle ``alpha``: (half thickness h, centre-line coordinate u, t·rb·cos α)."""
         t = self.a2 - alpha
         h = self.rb * (math.sin(alpha) + t * math.cos(alpha))
         u = self.rb * (math.cos(alpha) - t * math.sin(alpha))
@@ -69,6 +73,7 @@ class XFormTooth:
         return self.profile(a)[0]
 
     def limit(self, u, hx, method, hq, u_tip):
+        """Half thickness at u limited by the crack (methods 1, 2, 3; ``hq`` None: no crack)."""
         b = self.beam
         if hq is None:
             return hx
@@ -95,7 +100,7 @@ class XFormTooth:
                              1.2 * c1 ** 2 / (G * big_h), s1 ** 2 / (E * big_h)]) * w
 
         out = np.zeros(3)
-        opts = dict(epsabs=0, epsrel=1e-10, limit=400)
+        opts = {"epsabs": 0, "epsrel": 1e-10, "limit": 400}
         for k in range(3):
             def f_inv(al, k=k):
                 h, u, dx = self.profile(al)
@@ -107,11 +112,14 @@ class XFormTooth:
 
 
 def dop853_reference(prob, case=0, rtol=1e-10):
-    """DOP853 between the mesh events (each piece on its stiffness segment, so that no jump of Km or
+    """DOP853 reference solution between the mesh events; all states at the kept output samples.
+
+    DOP853 between the mesh events (each piece on its stiffness segment, so that no jump of Km or
     of the friction weights falls inside a step); all states at the kept output samples.
 
     With ``prob.angle_feedback`` the events move with θp: the pieces are then the nominal ones and
-    the segment follows the lookup angle, so DOP853's step control resolves the jumps itself."""
+    the segment follows the lookup angle, so DOP853's step control resolves the jumps itself.
+    """
     t_end = (prob.n_total - 1) * prob.dt
     times, segs = prob.event_times(t_end)
     nodes = np.concatenate([[0.0], times, [t_end]])
@@ -121,7 +129,7 @@ def dop853_reference(prob, case=0, rtol=1e-10):
     out = np.empty((prob.n_total, y.size))
     out[0] = y
     j = 1
-    for p, (a, b) in enumerate(zip(nodes[:-1], nodes[1:], strict=True)):
+    for p, (a, b) in enumerate(itertools.pairwise(nodes)):
         f = prob.rhs(case, None if prob.angle_feedback else int(seg_of[p]))
         k = j
         while k < prob.n_total and teval[k] <= b:

@@ -15,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 from scipy.integrate import quad, solve_ivp
 
 import gearbench
-import gearbench.envs  # noqa: F401  (registers the environment)
+import gearbench.envs  # registers the environment
 from gearbench.envs import measurement
 from gearbench.envs.degradation import CrackGrowth, CrackState, EpisodeMaterial, geometry_factor, root_stress
 from gearbench.envs.gear_inspection import GearInspectionEnv
@@ -24,8 +24,8 @@ TINY_MEAS = {"revolutions": 3.0, "drop_revolutions": 1.0, "points_per_mesh": 20,
 
 
 def tiny(tmp_path, **kw):
-    base = dict(speeds_rpm=(2400.0,), loads=(30.0,), measurement=TINY_MEAS, n_depths=5, n_draws=4,
-                cache_dir=str(tmp_path / "cache"), progress=False, horizon=40, n_reference=2)
+    base = {"speeds_rpm": (2400.0,), "loads": (30.0,), "measurement": TINY_MEAS, "n_depths": 5, "n_draws": 4,
+            "cache_dir": str(tmp_path / "cache"), "progress": False, "horizon": 40, "n_reference": 2}
     base.update(kw)
     return base
 
@@ -59,7 +59,8 @@ def test_check_env_bank(cache):
     env = gym.make("gearbench/GearInspection-v0", **tiny(cache))
     check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=0)
-    assert obs.dtype == np.float32 and obs.shape == env.observation_space.shape == (12,)
+    assert obs.dtype == np.float32
+    assert obs.shape == env.observation_space.shape == (12,)
     assert env.observation_space.dtype == np.float32
 
 
@@ -68,7 +69,7 @@ def test_check_env_simulate(cache):
     check_env(env, skip_render_check=True)
 
 
-@pytest.mark.parametrize("fidelity,n", [("bank", 40), ("simulate", 4)])
+@pytest.mark.parametrize(("fidelity", "n"), [("bank", 40), ("simulate", 4)])
 def test_same_seed_same_episode(cache, fidelity, n):
     kw = tiny(cache, fidelity=fidelity, growth={"initiation_scale_hours": 0.0})
     a = rollout(GearInspectionEnv(**kw), 3, n)
@@ -82,7 +83,8 @@ def test_same_seed_same_episode(cache, fidelity, n):
 def test_bank_cached_on_disk_and_reloaded(cache):
     env = GearInspectionEnv(**tiny(cache))
     bank = env.bank
-    assert bank.path is not None and bank.path.exists()
+    assert bank.path is not None
+    assert bank.path.exists()
     measurement._BANKS.clear()
     env2 = GearInspectionEnv(**tiny(cache))
     assert env2.bank is not bank
@@ -114,7 +116,8 @@ def test_episode_accounting_and_failure(cache):
             assert info["depth"] == 0.0  # the broken pinion was replaced
         if trunc:
             break
-    assert trunc and failures >= 1
+    assert trunc
+    assert failures >= 1
     assert math.isclose(total, info["total_cost"], rel_tol=1e-12)
     assert info["total_downtime_hours"] == pytest.approx(failures * env.failure_hours)
 
@@ -128,9 +131,12 @@ def test_inspection_reveals_large_cracks(cache):
     env.reset(seed=2)
     env._crack.depth = 1.5e-3
     obs, r, *_, info = env.step(1)
-    assert info["inspection"] == 1.0 and obs[10] == 1.0
-    assert obs[11] == pytest.approx(1.5e-3, rel=1e-6) and not info["failed"]
-    assert info["operating_hours"] == 0.0 and info["depth"] == 1.5e-3  # the machine stood still
+    assert info["inspection"] == 1.0
+    assert obs[10] == 1.0
+    assert obs[11] == pytest.approx(1.5e-3, rel=1e-6)
+    assert not info["failed"]
+    assert info["operating_hours"] == 0.0
+    assert info["depth"] == 1.5e-3  # the machine stood still
     assert -r == pytest.approx(env.cost_inspection + env.cost_downtime_per_hour * env.inspection_hours)
 
 
@@ -139,11 +145,12 @@ def test_replacement_resets_the_crack(cache):
     env.reset(seed=5)
     env._crack.depth = 1.0e-3
     obs, r, *_, info = env.step(2)
-    assert info["depth"] < 0.5e-3 and obs[8] == pytest.approx(env.step_hours)
+    assert info["depth"] < 0.5e-3
+    assert obs[8] == pytest.approx(env.step_hours)
     assert -r == pytest.approx(env.cost_replacement + env.cost_downtime_per_hour * env.replacement_hours)
 
 
-@pytest.mark.parametrize("kw,field", [
+@pytest.mark.parametrize(("kw", "field"), [
     ({"cost_failure": -1.0}, "cost_failure"),
     ({"cost_inspection": -0.1}, "cost_inspection"),
     ({"replacement_hours": -2.0}, "replacement_hours"),
@@ -232,7 +239,8 @@ def test_arrest_depth_is_where_the_threshold_is_reached():
         a_th = g.arrest_depth(stress)
         assert 0.0 < a_th < g.critical_depth
         assert g.effective_k_per_stress(a_th) * stress == pytest.approx(g.threshold_sif_range, rel=1e-9)
-        assert g.rate_per_c(0.99 * a_th, stress) == 0.0 and g.rate_per_c(1.01 * a_th, stress) > 0.0
+        assert g.rate_per_c(0.99 * a_th, stress) == 0.0
+        assert g.rate_per_c(1.01 * a_th, stress) > 0.0
     assert g.arrest_depth(5.0) == math.inf  # nothing grows
     assert g.arrest_depth(1200.0) == 0.0  # above the endurance limit every depth grows
     # ΔK_eff grows monotonically with depth (the bisection relies on it)
@@ -252,7 +260,7 @@ def _ode_depths(model, mat, schedule):
     return np.array(out)
 
 
-@pytest.mark.parametrize("threshold,schedule", [
+@pytest.mark.parametrize(("threshold", "schedule"), [
     (6.0, [(330.0, 0.2), (150.0, 1.0), (110.0, 0.5), (60.0, 2.0)] * 3),
     (0.0, [(330.0, 0.01), (110.0, 0.5), (150.0, 0.5), (60.0, 2.0)] * 6),
 ])

@@ -26,8 +26,8 @@ from gearbench.envs import measurement, model_files
 from gearbench.envs.gear_inspection import GearInspectionEnv
 
 MEAS = {"revolutions": 3.0, "points_per_mesh": 20, "n_slices": 5}
-TINY = dict(speeds_rpm=(2400.0,), loads=(40.0,), n_depths=5, n_draws=16, progress=False, horizon=30,
-            measurement=MEAS, growth={"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6})
+TINY = {"speeds_rpm": (2400.0,), "loads": (40.0,), "n_depths": 5, "n_draws": 16, "progress": False, "horizon": 30,
+        "measurement": MEAS, "growth": {"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6}}
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -53,7 +53,7 @@ def cache(tmp_path_factory):
     return str(tmp_path_factory.mktemp("bank"))
 
 
-@pytest.fixture()
+@pytest.fixture
 def env_config(tmp_path, cache):
     cfg = tmp_path / "env.json"
     cfg.write_text(json.dumps({**TINY, "cache_dir": cache}))
@@ -84,7 +84,8 @@ def test_crafted_sb3_zip_runs_nothing_through_the_cli(tmp_path, env_config):
     _crafted_sb3_zip(model, marker)
     rc = main(["policy", "eval", "--model", str(model), "--policies", "learned", "--env-config", str(env_config),
                "--out", str(tmp_path / "out"), "--episodes", "2", "--no-progress"])
-    assert rc == 2 and not marker.exists()
+    assert rc == 2
+    assert not marker.exists()
     assert not (tmp_path / "out").exists()  # refused before any work
 
 
@@ -148,12 +149,12 @@ def test_model_weights_with_a_pickled_array_are_refused(tmp_path, tiny_model):
         np.savez(fh, **arrays)  # savez pickles the object array
     meta["weights_sha256"] = model_files.sha256(bad.with_suffix(".npz"))
     bad.with_suffix(".json").write_text(json.dumps(meta))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="Object arrays cannot be loaded when allow_pickle=False"):
         rl.load_model(bad)
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("edit,match", [
+@pytest.mark.parametrize(("edit", "match"), [
     (lambda m: m["network"].update(activation="os.system"), "activation"),
     (lambda m: m["network"].update(net_arch=[64, 10 ** 9]), "net_arch"),
     (lambda m: m.update(algo="__import__('os').system"), "algo"),
@@ -252,10 +253,10 @@ def test_damaged_or_foreign_bank_file_is_rebuilt(tmp_path, damage, caplog):
 
 
 # ---------------------------------------------------------------------------------------------- actions
-@pytest.mark.parametrize("action,exc", [(1.7, TypeError), ("1", TypeError), (np.float64(1.0), TypeError),
-                                        (1.0, TypeError), (True, TypeError), (None, TypeError),
-                                        (np.array([1]), TypeError), (3, ValueError), (-1, ValueError),
-                                        (np.int64(7), ValueError)])
+@pytest.mark.parametrize(("action", "exc"), [(1.7, TypeError), ("1", TypeError), (np.float64(1.0), TypeError),
+                                             (1.0, TypeError), (True, TypeError), (None, TypeError),
+                                             (np.array([1]), TypeError), (3, ValueError), (-1, ValueError),
+                                             (np.int64(7), ValueError)])
 def test_bad_actions_are_refused_naming_the_action(cache, action, exc):
     env = GearInspectionEnv(cache_dir=cache, **TINY)
     env.reset(seed=0)
@@ -291,9 +292,11 @@ def test_missing_optional_dependency_is_reported_before_long_work(tmp_path, acti
             f"from gearbench.cli import main; sys.exit(main({argv!r}))")
     p = _run(code, tmp_path)
     assert p.returncode == 2, p.stderr
-    assert 'pip install "gearbench[rl]"' in p.stderr and "stable_baselines3" in p.stderr
+    assert 'pip install "gearbench[rl]"' in p.stderr
+    assert "stable_baselines3" in p.stderr
     assert "Traceback" not in p.stderr
-    assert not (tmp_path / "bank").exists() and not (tmp_path / "out").exists()
+    assert not (tmp_path / "bank").exists()
+    assert not (tmp_path / "out").exists()
 
 
 def test_sigkill_during_eval_then_resume_keeps_finished_records(tmp_path, cache):

@@ -17,8 +17,10 @@ def test_contact_segments_set_a():
     assert seg.n_blocks == 50
     e = seg.sample_edges(SPR)
     lengths = np.diff(e)
-    assert set(lengths[0::2]) == {126} and set(lengths[1::2]) == {74}   # 0.63 ms / 0.37 ms at 200 kHz
-    assert e[0] == 0 and e[-1] == SPR
+    assert set(lengths[0::2]) == {126}
+    assert set(lengths[1::2]) == {74}  # 0.63 ms / 0.37 ms at 200 kHz
+    assert e[0] == 0
+    assert e[-1] == SPR
     assert seg.kind[:2] == ("double", "single")
     assert list(np.flatnonzero(seg.cracked)) == [0, 1, 2]                # tooth 0 in contact on [0, CR/Z)
     np.testing.assert_allclose(seg.edges[1], 0.63 / 25)
@@ -58,7 +60,7 @@ def _one_block(y, method, band=(5000, 20000), rank=1, **kw):
 def test_resolution_fft_grid_hides_small_shifts():
     """Finding: a 74-sample block FFT has a 2703 Hz grid; 8000, 8002 and 8050 Hz all read 8108 Hz."""
     got = {f0: _one_block(tone(f0), "fft") for f0 in (8000.0, 8002.0, 8050.0)}
-    assert FS / 74 == pytest.approx(2702.7, abs=0.1)
+    assert FS / 74 == pytest.approx(2702.7, abs=0.1)  # noqa: SIM300 — FS is a constant, not a literal; approx goes on the right
     assert np.allclose(list(got.values()), 3 * FS / 74, rtol=1e-12)
 
 
@@ -80,7 +82,8 @@ def test_resolution_matrix_pencil_resolves():
     np.testing.assert_allclose(a, [1.0, 1.0], atol=1e-6)
     damped = np.exp(-2000 * np.arange(74) / FS) * tone(8050.0)
     f, a, alpha = matrix_pencil(damped, FS, 1)
-    assert f[0] == pytest.approx(8050.0, abs=1e-3) and alpha[0] == pytest.approx(2000.0, rel=1e-6)
+    assert f[0] == pytest.approx(8050.0, abs=1e-3)
+    assert alpha[0] == pytest.approx(2000.0, rel=1e-6)
     assert _one_block(pair, "pencil", rank=2, n_components=2) == pytest.approx(9000.0, abs=1e-3)
 
 
@@ -116,7 +119,7 @@ def synthetic_revolutions(n_records, n_revs, shift, noise, seed):
 def test_segment_stft_shift_detects_crack_blocks():
     healthy = synthetic_revolutions(2, 3, 0.0, 0.0, 0)
     cracked = synthetic_revolutions(2, 3, -300.0, 0.0, 1)
-    kw = dict(band=(5000, 20000), rank=1)
+    kw = {"band": (5000, 20000), "rank": 1}
     pencil = F.get("segment_stft_shift", method="pencil", n_components=1, **kw).fit(healthy)
     s = pencil.transform(cracked)
     assert s.shape == (2, 50)
@@ -133,7 +136,7 @@ def test_segment_stft_shift_detects_crack_blocks():
 def test_synchronous_average_reduces_estimator_noise():
     healthy = synthetic_revolutions(1, 16, 0.0, 0.0, 0)
     noisy = synthetic_revolutions(4, 16, 0.0, 0.07, 5)        # ~20 dB per block
-    kw = dict(method="pencil", n_components=1, band=(5000, 20000), rank=1)
+    kw = {"method": "pencil", "n_components": 1, "band": (5000, 20000), "rank": 1}
     one = F.get("segment_stft_shift", synchronous_average=False, **kw).fit(healthy).transform(noisy)
     avg = F.get("segment_stft_shift", synchronous_average=True, **kw).fit(healthy).transform(noisy)
     # std over blocks and records: averaging 16 revolutions should divide it by about 4

@@ -44,14 +44,15 @@ def test_contacts_follow_teeth_and_pairs_alternate():
     pair = presets.get("A").pair
     n = 25 * 200
     theta = np.arange(n) * 2 * math.pi / n
-    phase, tooth, active = pair.contacts(theta)
+    _phase, tooth, active = pair.contacts(theta)
     n_pairs = active.sum(axis=1)
     assert set(np.unique(n_pairs)) == {1, 2}
     # fraction of double contact = CR − 1
     assert np.mean(n_pairs == 2) == pytest.approx(pair.contact_ratio - 1, abs=2 / 200)
     # tooth 0 is in contact for CR mesh cycles, starting at angle 0
     in0 = np.any(active & (tooth == 0), axis=1)
-    assert in0[0] and np.mean(in0) == pytest.approx(pair.contact_ratio / 25, abs=2 / n)
+    assert in0[0]
+    assert np.mean(in0) == pytest.approx(pair.contact_ratio / 25, abs=2 / n)
 
 
 def test_driver_reverses_the_path():
@@ -62,10 +63,10 @@ def test_driver_reverses_the_path():
     assert float(g.engagement_position(0.0)) == pytest.approx(pair.s_end)
 
 
-@pytest.mark.parametrize("field,value", [("module", -1.0), ("n_teeth", 3), ("pressure_angle", 0.0),
-                                         ("face_width", float("nan")), ("bore_radius", 0.05)])
+@pytest.mark.parametrize(("field", "value"), [("module", -1.0), ("n_teeth", 3), ("pressure_angle", 0.0),
+                                              ("face_width", float("nan")), ("bore_radius", 0.05)])
 def test_bad_gear_input_names_the_field(field, value):
-    kw = dict(n_teeth=25, module=2e-3, pressure_angle=math.radians(20), face_width=0.02, bore_radius=0.01)
+    kw = {"n_teeth": 25, "module": 2e-3, "pressure_angle": math.radians(20), "face_width": 0.02, "bore_radius": 0.01}
     kw[field] = value
     with pytest.raises((ValueError, TypeError), match=field):
         Gear(**kw)
@@ -73,8 +74,8 @@ def test_bad_gear_input_names_the_field(field, value):
 
 def test_contact_ratio_below_one_is_refused():
     # addendum shortened until the path of contact is shorter than the base pitch
-    kw = dict(module=2e-3, pressure_angle=math.radians(20), face_width=0.02, bore_radius=0.01,
-              addendum_coef=0.4)
+    kw = {"module": 2e-3, "pressure_angle": math.radians(20), "face_width": 0.02, "bore_radius": 0.01,
+          "addendum_coef": 0.4}
     with pytest.raises(ValueError, match="contact_ratio"):
         GearPair(Gear(n_teeth=25, **kw), Gear(n_teeth=30, **kw))
 

@@ -138,7 +138,7 @@ def test_tsa_bad_input():
 
 def amp_at(x, f, fs=FS):
     n = x.shape[-1]
-    return 2 * np.abs(np.fft.rfft(x)[int(round(f * n / fs))]) / n
+    return 2 * np.abs(np.fft.rfft(x)[round(float(f * n / fs))]) / n
 
 
 def test_comb_filter_fft_removes_mesh_harmonics():
@@ -182,7 +182,8 @@ def test_order_domain_signals():
     assert spec[:, 3].min() > 1e-3                   # order 1.5 kept
     r = S.residual_signal(x, Z, n_revs=2)
     sr = np.abs(np.fft.rfft(r, axis=1))
-    assert sr[:, 50].max() < 1e-9 and sr[:, 52].min() > 1e-3   # sidebands kept in the NA4 residual
+    assert sr[:, 50].max() < 1e-9
+    assert sr[:, 52].min() > 1e-3  # sidebands kept in the NA4 residual
 
 
 def test_subtract_reference_alignment():
@@ -242,7 +243,7 @@ def test_burg_recovers_ar4():
     np.testing.assert_allclose(a, A4, atol=0.03)
     assert sigma2 == pytest.approx(1.0, rel=0.03)
     # an AR(2) fit is clearly worse (the test can fail)
-    a2, s2 = S.burg(x, 2)
+    _a2, s2 = S.burg(x, 2)
     assert s2 > 2 * sigma2
 
 
@@ -257,7 +258,7 @@ def test_ar_residual_is_white():
     assert e.shape == (1, 3 * SPR - 400)
     q, p = S.ljung_box(e[0], lags=20)
     assert p > 0.01, (q, p)
-    q0, p0 = S.ljung_box(test[0], lags=20)
+    _q0, p0 = S.ljung_box(test[0], lags=20)
     assert p0 < 1e-10   # the raw signal is far from white
 
 

@@ -10,8 +10,11 @@ from pathlib import Path
 
 
 def _dataset_errors(func):
-    """Operating-system errors of a dataset command (read-only folder, full disk, a file where a folder
-    must be) become one line naming the path, exit status 2."""
+    """Decorator: operating-system errors of a dataset command become one line naming the path.
+
+    Operating-system errors of a dataset command (read-only folder, full disk, a file where a folder
+    must be) become one line naming the path, exit status 2.
+    """
 
     @functools.wraps(func)
     def wrapper(args):
@@ -25,8 +28,11 @@ def _dataset_errors(func):
 
 
 def _dataset_target(args):
-    """(spec, dataset folder) of the SPEC_OR_FOLDER argument: a spec TOML file (the folder is named by
-    its hash under --root) or a dataset folder (its stored spec; its parent is the root)."""
+    """(spec, dataset folder) of the SPEC_OR_FOLDER argument.
+
+    A spec TOML file (the folder is named by its hash under --root) or a dataset folder (its stored
+    spec; its parent is the root).
+    """
     from ..datasets import load_spec, spec_of_folder
 
     p = Path(args.spec)
@@ -126,6 +132,7 @@ def _cmd_leaderboard(args) -> int:
 
 
 def register(sub) -> None:
+    """Add the ``dataset`` (build, verify), ``run`` and ``leaderboard`` commands to the subparsers ``sub``."""
     d = sub.add_parser("dataset", help="build, repair or verify a declared dataset")
     dsub = d.add_subparsers(dest="dataset_command", metavar="ACTION")
     fmt = argparse.ArgumentDefaultsHelpFormatter

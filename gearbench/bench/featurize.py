@@ -69,7 +69,7 @@ def align_to_tachometer(x: np.ndarray, start_angle: float, samples_per_rev: int)
     revolution, so the seam joins smoothly up to noise.
     """
     frac = (start_angle / (2 * math.pi)) % 1.0
-    offset = int(round((1.0 - frac) * samples_per_rev)) % samples_per_rev
+    offset = round(float((1.0 - frac) * samples_per_rev)) % samples_per_rev
     n_rev = (x.size - offset) // samples_per_rev
     if n_rev >= 1:
         return x[offset:offset + n_rev * samples_per_rev]
@@ -79,8 +79,11 @@ def align_to_tachometer(x: np.ndarray, start_angle: float, samples_per_rev: int)
 
 
 def aligned_revolutions(x: np.ndarray, start_angles, samples_per_rev: int) -> tuple[np.ndarray, np.ndarray]:
-    """(first aligned revolution, synchronous average of the aligned revolutions), each
-    (n_records, samples_per_rev), of the records x (n_records, n) (:func:`align_to_tachometer`)."""
+    """First aligned revolution and synchronous average of the aligned revolutions of records x.
+
+    (first aligned revolution, synchronous average of the aligned revolutions), each
+    (n_records, samples_per_rev), of the records x (n_records, n) (:func:`align_to_tachometer`).
+    """
     first = np.empty((x.shape[0], samples_per_rev))
     mean = np.empty((x.shape[0], samples_per_rev))
     for i, (xi, a) in enumerate(zip(x, np.asarray(start_angles, dtype=np.float64), strict=True)):
@@ -102,16 +105,22 @@ def _largest_drop(f: np.ndarray) -> np.ndarray:
 
 
 def zoom_nfft(fs: float) -> int:
-    """Zero-padded length of the zoomed block spectra: the power of two giving a frequency grid of
-    at most ``TABLE_PARAMS["stft"]["zoom_grid_hz"]`` (24.4 Hz: 8192 points at 200 kHz, 2048 at 50 kHz)."""
+    """Zero-padded length of the zoomed block spectra (a power of two).
+
+    The power of two giving a frequency grid of at most ``TABLE_PARAMS["stft"]["zoom_grid_hz"]`` (24.4
+    Hz: 8192 points at 200 kHz, 2048 at 50 kHz).
+    """
     return int(2 ** math.ceil(math.log2(fs / TABLE_PARAMS["stft"]["zoom_grid_hz"] - 1e-9)))
 
 
 def stft_drop_table(first: np.ndarray, mean: np.ndarray, fs: float, samples_per_rev: int, contact_ratio: float,
                     n_teeth: int, *, nfft: int | None = None) -> dict:
-    """{"stft_{seed,zoom}_drop_{single,double}": (n_records,)} (Hz) from the aligned revolutions of
+    """STFT drop features (Hz) of the aligned revolutions.
+
+    {"stft_{seed,zoom}_drop_{single,double}": (n_records,)} (Hz) from the aligned revolutions of
     :func:`aligned_revolutions`: the largest drop of a block's mode-3 peak below the median of its
-    kind.  ``nfft`` of the zoomed spectra: :func:`zoom_nfft` by default."""
+    kind.  ``nfft`` of the zoomed spectra: :func:`zoom_nfft` by default.
+    """
     from ..features.stft import block_peak_frequencies, contact_segments
 
     seg = contact_segments(contact_ratio, n_teeth)
@@ -128,16 +137,19 @@ def stft_drop_table(first: np.ndarray, mean: np.ndarray, fs: float, samples_per_
 
 def feature_rows(x: np.ndarray, start_angles, fs: float, shaft_frequency: float, n_teeth: int,
                  contact_ratio: float):
-    """Feature table (pandas.DataFrame, one row per record, columns of the module docstring except
+    """Feature table of records x (n_records, n) of one speed, one row per record.
+
+    Feature table (pandas.DataFrame, one row per record, columns of the module docstring except
     the operating point) of records x (n_records, n) of one speed, each starting at pinion angle
     ``start_angles[i]`` (rad).  Records that cannot give features give NaN rows (a
-    :class:`gearbench.features.FeatureWarning` names them)."""
+    :class:`gearbench.features.FeatureWarning` names them).
+    """
     import pandas as pd
 
     from ..features import DiagnosticFeatures, StandardFeatures
     from ..features.demodulation import harmonic_label
 
-    spr = int(round(fs / shaft_frequency))
+    spr = round(float(fs / shaft_frequency))
     std = StandardFeatures(fs=fs, shaft_frequency=shaft_frequency, n_teeth=n_teeth,
                            **{k: tuple(v) if isinstance(v, list) else v for k, v in TABLE_PARAMS["standard"].items()})
     diag = DiagnosticFeatures(fs=fs, shaft_frequency=shaft_frequency, n_teeth=n_teeth, **TABLE_PARAMS["diagnostic"])

@@ -82,7 +82,7 @@ def threshold_at_fpr(healthy_scores, fpr: float = 0.01) -> float:
     h = np.sort(_finite("healthy_scores", healthy_scores))
     if h.size == 0:
         raise ValueError("no healthy recordings to set the threshold")
-    k = int(math.floor(fpr * h.size))  # at most k healthy recordings may lie above
+    k = math.floor(fpr * h.size)  # at most k healthy recordings may lie above
     return float(h[h.size - 1 - k])
 
 
@@ -175,6 +175,7 @@ class UnitBootstrap:
 
     @property
     def n_boot(self) -> int:
+        """Number of bootstrap resamples."""
         return self.picks.shape[0]
 
     def columns(self, row_units) -> np.ndarray:
@@ -182,8 +183,10 @@ class UnitBootstrap:
         return unit_columns(row_units, self.units)[1]
 
     def replicates(self, statistic):
-        """``(point value, value of every resample)`` of ``statistic`` (the point value at unit weights);
-        a dict of statistics gives a dict of such pairs."""
+        """``(point value, value of every resample)`` of ``statistic``.
+
+        The point value is at unit weights; a dict of statistics gives a dict of such pairs.
+        """
         many = isinstance(statistic, dict)
         stats = statistic if many else {None: statistic}
         ones = np.ones((1, self.units.size))
@@ -192,9 +195,11 @@ class UnitBootstrap:
 
 
 def interval(values, alpha: float = 0.05, method: str = "linear") -> tuple[float, float]:
-    """Percentile interval of bootstrap replicates (NaN replicates dropped; ``inf`` — "never" — kept at its
-    place in the order: ``method`` is a :func:`numpy.quantile` method, ``"inverted_cdf"`` for discrete
-    values)."""
+    """Percentile interval of bootstrap replicates.
+
+    NaN replicates are dropped; ``inf`` ("never") is kept at its place in the order.  ``method`` is a
+    :func:`numpy.quantile` method, ``"inverted_cdf"`` for discrete values.
+    """
     v = np.asarray(values, dtype=float)
     v = v[~np.isnan(v)]
     if v.size == 0:
@@ -252,6 +257,7 @@ class StratifiedAUROC:
             self.D.append(D)
 
     def __call__(self, C: np.ndarray) -> np.ndarray:
+        """AUROC (resamples,) of each row c of unit weights ``C``: cᵀ M_r c / cᵀ D_r c, mean over repetitions r."""
         auc = np.empty((C.shape[0], len(self.M)))
         for r, (M, D) in enumerate(zip(self.M, self.D, strict=True)):
             num = np.einsum("bu,uv,bv->b", C, M, C, optimize=True)

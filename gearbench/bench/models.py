@@ -62,6 +62,7 @@ PLAIN_NAME = re.compile(r"(?!.*\.\.)[A-Za-z0-9][A-Za-z0-9_.:+=-]*")
 
 
 def check_plain(field: str, value):
+    """Return ``value`` if it is a plain name (letters, digits, ``_ . : + = -``), else raise ``ValueError``."""
     if not isinstance(value, str) or not PLAIN_NAME.fullmatch(value) or len(value) > 120:
         raise ValueError(f"{field} = {value!r} is not a plain name (letters, digits, '_ . : + = -', starting "
                          "with a letter or digit, no '..', at most 120 characters)")
@@ -138,8 +139,11 @@ def param_grid(name: str) -> dict:
 
 
 def lazy(module: str, cls: str, seed_param: str | None = None, **fixed):
-    """A factory that imports ``module`` only when a model is built and calls ``cls(**fixed, **params)``
-    (with ``seed_param`` set to the benchmark seed unless given)."""
+    """A factory that imports ``module`` only when a model is built.
+
+    The factory calls ``cls(**fixed, **params)``, with ``seed_param`` set to the benchmark seed
+    unless given.
+    """
     def factory(params, seed):
         mod = importlib.import_module(module)
         kw = dict(fixed)
@@ -160,7 +164,8 @@ def discover() -> list[str]:
     """Import every plug-in module of the entry-point group ``gearbench.models`` (once); their names.
 
     A plug-in that fails to import is logged and skipped (its models are then unknown, and a config
-    naming one says so)."""
+    naming one says so).
+    """
     global _DISCOVERED
     if _DISCOVERED:
         return []

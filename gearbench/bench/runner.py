@@ -64,8 +64,11 @@ TSA_POINTS = 512
 
 
 def cpu_seconds() -> float:
-    """CPU time of this process, every thread, plus that of its finished child processes (dataset
-    workers): user + system, s."""
+    """CPU time (user + system, s) of this process and of its finished child processes.
+
+    CPU time of this process, every thread, plus that of its finished child processes (dataset
+    workers): user + system, s.
+    """
     t = os.times()
     return t.user + t.system + t.children_user + t.children_system
 
@@ -98,6 +101,7 @@ def canonical(obj) -> str:
 
 
 def record_key(fields: dict) -> str:
+    """SHA-256 (hex) of the canonical JSON of the record fields that identify a result."""
     return hashlib.sha256(canonical(fields).encode()).hexdigest()
 
 
@@ -117,6 +121,7 @@ def is_sealed(rec) -> bool:
 
 
 def model_folder(display: str) -> str:
+    """Folder name of a model's results: its display name with ``:`` replaced by ``_``."""
     return display.replace(":", "_")
 
 
@@ -129,6 +134,7 @@ class Inputs:
         self._tsa = None
 
     def get(self, kind: str):
+        """The model input of ``kind``: the feature table, or the synchronous residuals (computed once)."""
         if kind == "features":
             return self.features
         if kind == "tsa":
@@ -141,6 +147,7 @@ class Inputs:
 
     @staticmethod
     def describe(kind: str) -> dict:
+        """Description of input ``kind`` stored in the record (its version or resolution)."""
         return {"kind": kind, "features_version": FEATURES_VERSION} if kind == "features" else \
             {"kind": kind, "points_per_rev": TSA_POINTS}
 
@@ -227,8 +234,10 @@ def _better(task, new: float, old: float) -> bool:
 
 
 def run_one(task, ds: Dataset, inputs, entry, seed: int, out: Path, benchmark: str = "") -> dict | None:
-    """Fit and score one model on every fold of repetition ``seed`` of one task; write and return the
-    record (``None`` when the model does not serve the task's kind)."""
+    """Fit and score one model on every fold of repetition ``seed`` of one task.
+
+    Writes and returns the record (``None`` when the model does not serve the task's kind).
+    """
     if not isinstance(inputs, Inputs):
         inputs = Inputs(ds, inputs)
     resolved = model_registry.resolve(entry.name, entry.params, entry.import_)
@@ -336,12 +345,15 @@ def _ref_thickness(ds: Dataset) -> float:
 
 
 def config_digest(cfg: BenchmarkConfig) -> str:
+    """SHA-256 (hex) of the canonical JSON of the validated config."""
     return hashlib.sha256(canonical(cfg.model_dump(mode="json", by_alias=True)).encode()).hexdigest()
 
 
 def run(config, *, progress: bool = True, scheduler: str | None = None, workers: int | None = None,
         jobs: int = 1) -> dict:
-    """Run a benchmark config (path or :class:`BenchmarkConfig`); write and return the run manifest (the
+    """Run a benchmark config; write and return the run manifest.
+
+    Run a benchmark config (path or :class:`BenchmarkConfig`); write and return the run manifest (the
     records themselves: :func:`load_results`, so that a large run does not hold them all in memory).
 
     The manifest (``<results>/manifest.json``) names the config, its digest, every record (path, key,
@@ -399,8 +411,11 @@ _WORKER_INPUTS: dict = {}
 
 
 def _worker_init(folders: dict) -> None:
-    """Job process: one thread per numerical library (two cores, two jobs: no oversubscription), then
-    open every dataset and its (cached) feature table."""
+    """Initialise a job process: thread limits, then every dataset and its feature table.
+
+    Job process: one thread per numerical library (two cores, two jobs: no oversubscription), then
+    open every dataset and its (cached) feature table.
+    """
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"  # read by torch and by libraries not yet loaded
     from threadpoolctl import threadpool_limits
@@ -419,8 +434,11 @@ def _worker_job(task_name: str, dataset: str, entry, seed: int, out: Path, bench
 
 
 def _run_parallel(jobs, opened, out, benchmark, n, progress):
-    """``run_one`` of every job in ``n`` spawned processes; results in job order.  Synchronous residuals
-    (shared by several models) are cached by this process first, so the jobs only read them."""
+    """``run_one`` of every job in ``n`` spawned processes; results in job order.
+
+    Synchronous residuals (shared by several models) are cached by this process first, so the jobs
+    only read them.
+    """
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 

@@ -1,6 +1,7 @@
-"""Dynamic simulator: the four lumped-parameter gear models of the seed (6, 8, 8→6 and 12 DOF),
-event-aligned numba Runge–Kutta kernels batched over crack cases, modal analysis, FRF and Campbell
-diagram.
+"""Dynamic simulator: the four lumped-parameter gear models of the seed.
+
+The models have 6, 8, 8→6 and 12 DOF; event-aligned numba Runge–Kutta kernels batched over crack
+cases, modal analysis, FRF and Campbell diagram.
 
 ``simulate(system, cracks, settings)`` is the entry point (also ``gearbench.simulate``); measurement
 noise comes from :func:`gearbench.signals.add_noise`.
@@ -13,5 +14,5 @@ from .settings import SIMULATOR_VERSION, SimulationSettings
 from .simulate import DivergenceError, prepare, simulate, static_state
 
 __all__ = ["MODELS", "SIMULATOR_VERSION", "Campbell", "DivergenceError", "Model", "Modes", "Record",
-           "assemble", "campbell", "frf", "highest_frequency", "modes", "peak_frequencies", "prepare",
-           "SimulationSettings", "simulate", "static_state"]
+           "SimulationSettings", "assemble", "campbell", "frf", "highest_frequency", "modes", "peak_frequencies",
+           "prepare", "simulate", "static_state"]

@@ -1,5 +1,7 @@
-"""Numba kernels of the dynamic simulator (private): the integrator, written once here as a
-template and specialised per model into ``_generated.py`` (see :mod:`._codegen`).
+"""Numba kernels of the dynamic simulator (private).
+
+The integrator, written once here as a template and specialised per model into ``_generated.py``
+(see :mod:`._codegen`).
 
 The equation integrated (see :mod:`gearbench.dynamics.models` for its derivation):
 
@@ -58,7 +60,7 @@ B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 @nb.njit(**_OPTS)
 def lookup(coef, cell0, ncell, x, row):
     """Km, f0, f1, f2 into ``row`` at local coordinate x (cells) of the segment starting at cell ``cell0``."""
-    i = int(math.floor(x)) if x == x else 0
+    i = math.floor(x) if x == x else 0
     if i < 0:
         i = 0
     elif i >= ncell:
@@ -75,7 +77,9 @@ TEMPLATE = '''
 @nb.njit(**_OPTS)
 def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
                          n_total, n_skip, store_idx, bound, spr, ptol, out):
-    """Event-aligned fixed-step RK of model __NAME__ over ``n_total`` output samples of spacing ``dt``
+    """Event-aligned fixed-step Runge–Kutta integration of one case of model __NAME__.
+
+    Event-aligned fixed-step RK of model __NAME__ over ``n_total`` output samples of spacing ``dt``
     (sample 0 = ``y0`` at t = 0), at most ``dt/n_sub`` per step; ``method`` 0: RK4, 1: DP5.
 
     Writes q[store_idx] of samples k >= n_skip into ``out[k - n_skip]``.  Returns 0, or k + 1 for
@@ -103,7 +107,7 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     ns = store_idx.shape[0]
     # segment of the lookup angle at t = 0 (right-continuous)
     psi = fb * y[ithp]
-    rev = int(math.floor(psi / two_pi))
+    rev = math.floor(psi / two_pi)
     a = psi - rev * two_pi
     seg = 0
     while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
@@ -123,14 +127,11 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 rem = big_t - t
                 if rem <= 1e-12 * dt:
                     break
-                nst = int(math.ceil(rem / h_nom - 1e-9))
+                nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                if fb == 0.0:
-                    t_ev = phi1 / omega
-                else:
-                    t_ev = t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -254,8 +255,10 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
 @nb.njit(parallel=True, **_OPTS)
 def integrate_batch___M__(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0s, dt, n_sub,
                           n_total, n_skip, store_idx, bounds, spr, ptol, out, status):
-    """All cases of model __NAME__ in parallel (prange over cases): coefs (nc, n_cells, 6, 4),
-    y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,)."""
+    """All cases of model __NAME__ in parallel (prange over cases).
+
+    coefs (nc, n_cells, 6, 4), y0s (nc, 2n), bounds (nc, n), out (nc, n_keep, n_store), status (nc,).
+    """
     for c in nb.prange(coefs.shape[0]):
         status[c] = integrate_case___M__(p, coefs[c], breakpoints, n_cells, cell0s, omega, fb, ithp, method,
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,

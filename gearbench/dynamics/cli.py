@@ -34,6 +34,7 @@ def _cases(text: str, n: int) -> list[int]:
 
 
 def cmd_simulate(args) -> int:
+    """Run ``gearbench simulate``: simulate cases of a scenario, print a summary, save and plot."""
     from .. import presets
     from ..crack import paper2_cases
     from .settings import SimulationSettings
@@ -57,11 +58,11 @@ def cmd_simulate(args) -> int:
           f"{prov['substeps']}, error estimate {prov['error_estimate']}; {prov['wall_time_s']:.2f} s")
     if args.out:
         from .._io import atomic_path
-        with atomic_path(args.out) as tmp:
-            with open(tmp, "wb") as fh:        # a file object: savez would append ".npz" to the temporary name
-                np.savez_compressed(
-                    fh, yp=np.stack([r.yp for r in shown]), healthy=healthy.yp, angle=shown[0].angle,
-                    fs=args.fs, cases=np.array(idx), provenance=json.dumps(prov, default=str))
+        # a file object: savez would append ".npz" to the temporary name
+        with atomic_path(args.out) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(
+                fh, yp=np.stack([r.yp for r in shown]), healthy=healthy.yp, angle=shown[0].angle,
+                fs=args.fs, cases=np.array(idx), provenance=json.dumps(prov, default=str))
         print(f"wrote {args.out}")
     if args.plot:
         from .plots import plot_records
@@ -71,6 +72,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_modal(args) -> int:
+    """Run ``gearbench modal``: eigenfrequencies and FRF peaks at each mesh stiffness, and a plot."""
     from .. import presets
     from .modal import frf, modes, peak_frequencies
     system = presets.get(args.preset)
@@ -91,6 +93,7 @@ def cmd_modal(args) -> int:
 
 
 def cmd_campbell(args) -> int:
+    """Run ``gearbench campbell``: eigenfrequencies against pinion speed, and a plot."""
     from .. import presets
     from .modal import campbell
     system = presets.get(args.preset)

@@ -70,6 +70,7 @@ DOFS = {
 
 
 def check_model(model: str) -> str:
+    """Return ``model`` if it is one of :data:`MODELS`, else raise ``ValueError``."""
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is not one of {list(MODELS)}")
     return model
@@ -113,9 +114,11 @@ class Model:
 
     @property
     def n(self) -> int:
+        """Number of degrees of freedom."""
         return len(self.dofs)
 
     def index(self, dof: str) -> int:
+        """Index of degree of freedom ``dof`` in the state."""
         return self.dofs.index(dof)
 
     def mesh_damping(self, km):
@@ -123,8 +126,10 @@ class Model:
         return self.cm_const + self.cm_sqrt * np.sqrt(km)
 
     def stiffness(self, km, f=(0.0, 0.0, 0.0)):
-        """Linearised stiffness at fixed Km: K0 + Km·(g − μ·(f0·hx + f1·hp + f2·hg))·gᵀ (the force
-        −N·g + μN(…) with N = Km·g·q moved to the left-hand side; not symmetric with friction).
+        """Linearised stiffness at fixed Km.
+
+        K0 + Km·(g − μ·(f0·hx + f1·hp + f2·hg))·gᵀ (the force −N·g + μN(…) with N = Km·g·q moved to
+        the left-hand side; not symmetric with friction).
 
         ``f`` = (f0, f1, f2) friction weights (0 → friction ignored, the default for modal work).
         """

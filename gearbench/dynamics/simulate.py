@@ -1,5 +1,6 @@
-"""Batch simulation of a case series: Km of every case in one ``mesh_stiffness`` call, then all cases
-in one parallel numba kernel.
+"""Batch simulation of a case series.
+
+Km of every case in one ``mesh_stiffness`` call, then all cases in one parallel numba kernel.
 
 Time integration (see :mod:`._kernels`): event-aligned fixed-step Dormand–Prince 5 (default) or
 classical RK4, at most h = 1/(fs·substeps) per step, every mesh event (contact entry, exit, pitch
@@ -113,13 +114,17 @@ class Problem:
 
     @property
     def n_cases(self) -> int:
+        """Number of crack cases of the batch."""
         return int(self.tabs.shape[0])
 
     def event_times(self, t_end: float):
-        """Times (s) in (0, t_end) at which the nominal angle ωp·t crosses a breakpoint, and the
-        segment that starts at each."""
+        """Times (s) at which the nominal angle crosses a breakpoint, and the segment that starts at each.
+
+        Times (s) in (0, t_end) at which the nominal angle ωp·t crosses a breakpoint, and the
+        segment that starts at each.
+        """
         g = self.grid
-        n_rev = int(math.ceil(self.omega * t_end / (2 * math.pi))) + 1
+        n_rev = math.ceil(self.omega * t_end / (2 * math.pi)) + 1
         starts = g.breakpoints[:-1]
         ang = (starts[None, :] + 2 * math.pi * np.arange(n_rev)[:, None]).ravel()
         seg = np.tile(np.arange(g.n_segments), n_rev)
@@ -128,9 +133,11 @@ class Problem:
         return t[keep], seg[keep]
 
     def rhs(self, case: int = 0, segment: int | None = None):
-        """A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for
-        oracles); ``segment`` fixes the stiffness segment (one-sided values at its ends), else it is
-        found from the lookup angle."""
+        """A NumPy right-hand side f(t, y) of case ``case`` from the assembled matrices (slow, for oracles).
+
+        ``segment`` fixes the stiffness segment (one-sided values at its ends), else it is found
+        from the lookup angle.
+        """
         import bisect
 
         ak, ac, b, am, ax, ap, ag = self.mats
@@ -193,7 +200,8 @@ def static_state(model: Model, km: float, f=(0.0, 0.0, 0.0)) -> np.ndarray:
 
     Solves P·M⁻¹(K_s·q − F0) = 0 with uᵀM·q = 0 fixing the rigid-body rotation (P the projection of
     :meth:`Model.acceleration_form`: with friction the torques do not balance on the rigid mode,
-    which the speed control takes up)."""
+    which the speed control takes up).
+    """
     ak, _ac, b, am, ax, ap, ag = model.acceleration_form()
     fr = model.friction_coef * (f[0] * ax + f[1] * ap + f[2] * ag)
     ks = ak + km * np.outer(am - fr, model.g)
@@ -228,8 +236,8 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
                          f"{system.mesh_frequency:.6g} Hz, above the Nyquist frequency fs/2 = {fs / 2:.6g} Hz: "
                          f"the allowed range at fs = {fs:g} Hz is speed_p < {math.pi * fs / system.pinion.n_teeth:.6g} "
                          "rad/s (or raise fs)")
-    n_total = int(round(revolutions * fs / fp))
-    n_skip = int(round(drop * fs / fp))
+    n_total = round(float(revolutions * fs / fp))
+    n_skip = round(float(drop * fs / fp))
     _check_bytes(8.0 * len(cases) * (n_total - n_skip), f"{len(cases)} case(s) × {n_total - n_skip} samples "
                  "× 8 B", max_bytes)
     if n_total - n_skip < 2:
@@ -268,7 +276,7 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
         ds = max(abs(float(mdl.g @ qs)), 1e-6)
         bounds[c] = DIVERGENCE_FACTOR * (np.abs(qs) + np.where(rot, ds / rmin, ds))
     spr = fs / fp
-    spr_int = int(round(spr)) if abs(spr - round(spr)) <= 1e-9 * spr else 0
+    spr_int = round(float(spr)) if abs(spr - round(spr)) <= 1e-9 * spr else 0
     return Problem(model=mdl, mats=mdl.acceleration_form(), tabs=tabs, coef=coef, grid=ms.grid,
                    omega=system.speed_p, y0s=y0s, bounds=bounds, dt=1.0 / fs, n_total=n_total, n_skip=n_skip,
                    angle_feedback=st.angle_feedback, stiffness=ms, params=_codegen.pack(mdl), fmax=fmax,
@@ -282,8 +290,11 @@ def auto_substeps(prob: Problem, integrator: str = "dp5") -> int:
 
 def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
               integrator: str = "dp5", *, stride: int = 1, steady_state_tol: float | None = None) -> np.ndarray:
-    """Run the kernel: returns (n_cases, n_keep, n_store) of the stored DOFs at the output samples
-    k·stride (k·stride ≥ n_skip).  Raises :class:`DivergenceError` when a case diverges."""
+    """Run the kernel: the stored DOFs of every case at the output samples.
+
+    Run the kernel: returns (n_cases, n_keep, n_store) of the stored DOFs at the output samples
+    k·stride (k·stride ≥ n_skip).  Raises :class:`DivergenceError` when a case diverges.
+    """
     mdl = prob.model
     names = [store] if isinstance(store, str) else list(store)
     idx = np.array([mdl.index(d) for d in names], dtype=np.int64)
@@ -322,8 +333,11 @@ def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None
 
 
 def richardson_error(y_h: np.ndarray, y_ref: np.ndarray, order: int, ratio: float) -> float:
-    """Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples
-    (2: twice as coarse, 0.5: twice as fine): e_h ≈ ||y_h − y_ref|| / |ratio^p − 1| (see module doc)."""
+    """Relative error estimate of ``y_h`` from a run at ``ratio`` times its step on the same samples.
+
+    ``ratio`` 2: twice as coarse, 0.5: twice as fine; e_h ≈ ||y_h − y_ref|| / |ratio^p − 1| (see
+    module doc).
+    """
     y_h = np.asarray(y_h, dtype=float)
     d = math.sqrt(float(np.sum((y_h - y_ref) ** 2)))
     ac = math.sqrt(float(np.sum((y_h - y_h.mean()) ** 2)))
@@ -336,7 +350,8 @@ def _checked_run(prob: Problem, st: SimulationSettings, store, n_sub: int, auto:
     """Integrate the cases of ``check`` with the accuracy control; returns (out, n_sub, errors).
 
     When the estimate exceeds rtol (automatic substeps) the next step is predicted from it,
-    n ← max(n + 1, ⌈n·(err / (SAFETY·rtol))^(1/p)⌉), and checked against the previous run."""
+    n ← max(n + 1, ⌈n·(err / (SAFETY·rtol))^(1/p)⌉), and checked against the previous run.
+    """
     integ = st.integrator
     order = _kernels.INTEGRATORS[integ][1]
     iy = list(store).index("yp")

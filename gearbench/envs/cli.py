@@ -28,6 +28,7 @@ TRAINED_MODEL = "models/learned"
 
 
 def register(subparsers) -> None:
+    """Add the ``policy`` command (eval, train, ...) to ``subparsers``."""
     fmt = argparse.ArgumentDefaultsHelpFormatter
     p = subparsers.add_parser("policy", help="maintenance policies on gearbench/GearInspection-v0",
                               description=__doc__.splitlines()[0], formatter_class=fmt)
@@ -163,7 +164,7 @@ def _eval(args) -> int:
     learned = [n for n in names if registry.get(n).model]
     loaded = {}
     for n in learned:  # the model is read (and refused if unsafe or damaged) before anything long
-        if not model.with_suffix(".json").exists() and not model.suffix == ".zip":
+        if not model.with_suffix(".json").exists() and model.suffix != ".zip":
             if args.policies is not None:
                 raise ValueError(f"model = {str(model)!r} does not exist (`gearbench policy train` writes one)")
             log.warning("no model at %s: run `gearbench policy train` first (%s skipped)", model, n)

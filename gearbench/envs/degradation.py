@@ -1,5 +1,4 @@
-"""Tooth-root crack growth of the cracked pinion tooth: a Weibull initiation time, then threshold-aware
-Paris growth.
+"""Tooth-root crack growth of the cracked pinion tooth: a Weibull initiation time, then threshold-aware Paris growth.
 
 Model
 -----
@@ -109,8 +108,10 @@ _ARREST_OFFSET = 1e-7
 
 
 def lewis_form_factor(n_teeth: int) -> float:
-    """Lewis form factor Y_L of a 20° full-depth tooth (−), linear in the tooth number between
-    the entries of Shigley Table 14-2 (12 ≤ n_teeth ≤ 400)."""
+    """Lewis form factor Y_L of a 20° full-depth tooth (−).
+
+    Linear in the tooth number between the entries of Shigley Table 14-2 (12 ≤ n_teeth ≤ 400).
+    """
     n = v.integer("n_teeth", n_teeth, lo=LEWIS_TEETH[0], hi=LEWIS_TEETH[-1])
     return float(np.interp(n, LEWIS_TEETH, LEWIS_Y))
 
@@ -143,8 +144,11 @@ def root_stress(system, load_torque: float | None = None, stress_concentration: 
 
 
 def crack_model_limit(system, angle: float = DEFAULT_ANGLE) -> tuple[float, float]:
-    """(hc, hc/sin αc) in m: the crack-initiation half thickness of the pinion and the largest depth
-    the mesh-stiffness model allows (the crack tip may not cross the tooth centre line)."""
+    """(hc, hc/sin αc) in m: crack-initiation half thickness and largest depth of the model.
+
+    hc is the crack-initiation half thickness of the pinion, hc/sin αc the largest depth the
+    mesh-stiffness model allows (the crack tip may not cross the tooth centre line).
+    """
     from ..stiffness.tooth import ToothBeam
 
     hc = ToothBeam.of(system.pinion, system.root_model).h_fix
@@ -177,9 +181,11 @@ class GrowthTable:
     grows: bool
 
     def advance(self, depth: float, c_cycles: float) -> tuple[float, float]:
-        """New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure
-        (1.0 when the crack survives the step; < 1 when it breaks: the new depth is then the failure
-        depth)."""
+        """New depth after C·N = ``c_cycles``, and the share of ``c_cycles`` used up to failure.
+
+        The share is 1.0 when the crack survives the step; < 1 when it breaks: the new depth is then
+        the failure depth.
+        """
         if depth >= self.failure_depth:
             return self.failure_depth, 0.0
         if not self.grows or depth <= self.arrest_depth:
@@ -209,8 +215,9 @@ class GrowthTable:
 
 @dataclass(frozen=True)
 class CrackGrowth:
-    """Crack initiation and threshold-aware Paris growth of the pinion tooth (see the module doc for
-    every constant and its source).
+    """Crack initiation and threshold-aware Paris growth of the pinion tooth.
+
+    See the module doc for every constant and its source.
 
     Parameters
     ----------
@@ -290,7 +297,7 @@ class CrackGrowth:
     # ------------------------------------------------------------------ geometry and K
     @property
     def depth_limit(self) -> float:
-        """hc / sin αc (m): the model's largest depth."""
+        """The model's largest depth hc / sin αc (m)."""
         return self.root_half_thickness / math.sin(self.angle)
 
     @property
@@ -323,8 +330,10 @@ class CrackGrowth:
         return np.maximum(k ** self.paris_m - self.threshold_sif_range ** self.paris_m, 0.0)
 
     def arrest_depth(self, stress: float) -> float:
-        """Depth a_th (m) below which a crack does not grow at root stress ``stress`` (MPa): ΔK_eff = ΔK_th
-        (0 when every depth grows, ``inf`` when none below the model's limit does)."""
+        """Depth a_th (m) below which a crack does not grow at root stress ``stress`` (MPa).
+
+        ΔK_eff = ΔK_th (0 when every depth grows, ``inf`` when none below the model's limit does).
+        """
         if self.threshold_sif_range == 0.0:
             return 0.0
         if stress <= 0.0:
@@ -347,8 +356,10 @@ class CrackGrowth:
         return hi
 
     def failure_depth(self, stress: float) -> float:
-        """Depth (m) at which the tooth breaks at root stress ``stress`` (MPa): the smaller of the
-        critical depth and the depth where K_max = K_IC."""
+        """Depth (m) at which the tooth breaks at root stress ``stress`` (MPa).
+
+        The smaller of the critical depth and the depth where K_max = K_IC.
+        """
         if stress <= 0:
             return self.critical_depth
         a = np.geomspace(self.a_min, self.critical_depth, self.n_grid)
@@ -410,7 +421,7 @@ class CrackState:
     between the pinions of one environment).
     """
 
-    __slots__ = ("model", "material", "depth", "age_hours", "tables")
+    __slots__ = ("age_hours", "depth", "material", "model", "tables")
 
     def __init__(self, model: CrackGrowth, material: EpisodeMaterial, tables: dict | None = None):
         self.model = model
@@ -420,6 +431,7 @@ class CrackState:
         self.tables = {} if tables is None else tables
 
     def table(self, stress: float) -> GrowthTable:
+        """The growth table at root stress ``stress`` (MPa), built on first use and shared."""
         t = self.tables.get(stress)
         if t is None:
             t = self.tables[stress] = self.model.table(stress)

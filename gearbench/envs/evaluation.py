@@ -55,19 +55,24 @@ _check_declarations()
 
 
 def check_seed_ranges(n_tune: int = 0, n_eval: int = 0, n_train_envs: int = 0) -> None:
-    """``ValueError`` when more tuning episodes or training environments are asked for than their declared
-    ranges hold (the seeds would reach the next range)."""
+    """Check that the seeds asked for stay within their declared ranges (else ``ValueError``).
+
+    ``ValueError`` when more tuning episodes or training environments are asked for than their declared
+    ranges hold (the seeds would reach the next range).
+    """
     v.integer("n_tune", n_tune, lo=0, hi=MAX_TUNE_EPISODES)
     v.integer("n_train_envs", n_train_envs, lo=0, hi=MAX_TRAIN_ENVS)
     v.integer("n_eval", n_eval, lo=0)
 
 
 def tuning_seeds(n: int) -> list[int]:
+    """The first ``n`` tuning episode seeds (from ``TUNE_SEED0``)."""
     check_seed_ranges(n_tune=n)
     return list(range(TUNE_SEED0, TUNE_SEED0 + n))
 
 
 def evaluation_seeds(n: int) -> list[int]:
+    """The first ``n`` evaluation episode seeds (from ``EVAL_SEED0``)."""
     check_seed_ranges(n_eval=n)
     return list(range(EVAL_SEED0, EVAL_SEED0 + n))
 
@@ -95,14 +100,17 @@ class EpisodeResult:
 
     @property
     def cost_per_hour(self) -> float:
+        """Cost per operating hour."""
         return self.cost / max(self.operating_hours, 1e-9)
 
     @property
     def availability(self) -> float:
+        """Availability: operating hours over operating plus downtime hours."""
         return self.operating_hours / (self.operating_hours + self.downtime_hours)
 
     @property
     def failures_per_1000h(self) -> float:
+        """Failures per 1000 operating hours."""
         return 1000.0 * self.failures / max(self.operating_hours, 1e-9)
 
 
@@ -167,9 +175,12 @@ def paired_difference(a, b) -> dict:
 
 
 def tune(entry, env, seeds, progress: bool = False, fit_env=None) -> tuple[dict, list[dict], float]:
-    """Grid search of policy ``entry`` (a :class:`~gearbench.envs.policies.PolicyEntry`) on ``env`` over
-    ``seeds``: every point of ``entry.param_grid`` is fitted on ``fit_env`` (default ``env``) and run;
-    the lowest mean cost per hour wins.  Returns (best params, table of every point, wall time in s)."""
+    """Grid search of policy ``entry`` on ``env`` over ``seeds``.
+
+    ``entry`` is a :class:`~gearbench.envs.policies.PolicyEntry`; every point of ``entry.param_grid``
+    is fitted on ``fit_env`` (default ``env``) and run; the lowest mean cost per hour wins.  Returns
+    (best params, table of every point, wall time in s).
+    """
     from .policies import build
 
     if not entry.param_grid:

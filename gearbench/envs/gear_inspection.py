@@ -94,6 +94,7 @@ Observation (``Box`` float32, 12 values)
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -186,7 +187,7 @@ class GearInspectionEnv(gym.Env):
         Healthy noise draws of the simulate fidelity's normalisation.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, fidelity: str = "bank", preset: str = "A", scenario: str = "depth_and_length",
                  step_hours: float = 1.0, horizon: int = 500, speeds_rpm=(2000.0, 2400.0, 3000.0),
@@ -258,8 +259,8 @@ class GearInspectionEnv(gym.Env):
                         dtype=np.float32)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(3)
-        self.observation_names = (list(features) + ["speed", "load", "hours_since_replacement",
-                                                    "hours_since_inspection", "inspection", "inspected_depth"])
+        self.observation_names = [*features, "speed", "load", "hours_since_replacement", "hours_since_inspection",
+                                  "inspection", "inspected_depth"]
         self._crack: CrackState | None = None
 
     # ------------------------------------------------------------------ parameters and helpers
@@ -310,8 +311,11 @@ class GearInspectionEnv(gym.Env):
         return len(self._ops)
 
     def _run(self, op: int, hours: float) -> tuple[bool, float]:
-        """Operate ``hours`` at operating point ``op``: first the peak share of the cycles at the peak
-        stress, then the rest at the nominal stress.  Returns (failed, hours run)."""
+        """Operate ``hours`` at operating point ``op``; return (failed, hours run).
+
+        First the peak share of the cycles at the peak stress, then the rest at the nominal stress.
+        Returns (failed, hours run).
+        """
         cph = self._cph[op]
         hp = hours * self.peak_fraction
         failed, run = False, 0.0
@@ -374,6 +378,7 @@ class GearInspectionEnv(gym.Env):
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode with a new pinion at a random operating point; return (observation, info)."""
         super().reset(seed=seed)
         self._t = 0
         self._total_cost = 0.0
@@ -385,6 +390,7 @@ class GearInspectionEnv(gym.Env):
         return self._obs(-1.0, 0.0), self._info()
 
     def step(self, action):
+        """Apply ``action`` (0 keep, 1 inspect, 2 replace); return (obs, −cost, terminated, truncated, info)."""
         if self._crack is None:
             raise RuntimeError("call reset() before step()")
         a = check_action(action)

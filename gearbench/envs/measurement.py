@@ -90,8 +90,10 @@ class MeasurementSettings:
         v.real("snr_db", self.snr_db)
 
     def simulation(self):
-        """The :class:`gearbench.dynamics.SimulationSettings` of one measurement (noise-free; no accuracy
-        check: the automatic step is used as validated for these grids)."""
+        """The :class:`gearbench.dynamics.SimulationSettings` of one measurement.
+
+        Noise-free; no accuracy check: the automatic step is used as validated for these grids.
+        """
         from ..dynamics import SimulationSettings
 
         return SimulationSettings(model=self.model, revolutions=self.revolutions, fs=self.fs,
@@ -120,14 +122,17 @@ def clean_signals(system, cracks, settings: MeasurementSettings) -> np.ndarray:
 
     recs = simulate(system, list(cracks), settings.simulation(), parallel=len(cracks) > 1)
     x = np.stack([r.yp for r in recs])
-    spr = int(round(settings.fs * 2 * math.pi / system.speed_p))
+    spr = round(float(settings.fs * 2 * math.pi / system.speed_p))
     n = (x.shape[1] // spr) * spr  # whole revolutions only
     return x[:, :n]
 
 
 def noisy(x: np.ndarray, snr_db: float, z: np.ndarray) -> np.ndarray:
-    """x + σ·z with σ the noise level of ``snr_db`` per record (:func:`gearbench.signals.noise_std`)
-    and z standard-normal samples (n_samples,) or (n_records, n_samples)."""
+    """Add measurement noise of ``snr_db`` to records x: x + σ·z.
+
+    x + σ·z with σ the noise level of ``snr_db`` per record (:func:`gearbench.signals.noise_std`)
+    and z standard-normal samples (n_samples,) or (n_records, n_samples).
+    """
     from ..signals import noise_std
 
     s = np.atleast_1d(noise_std(x, snr_db))
@@ -190,8 +195,9 @@ class FeatureBank:
     @staticmethod
     def spec(system, growth, settings: MeasurementSettings, speeds_rpm, loads, n_depths: int,
              n_draws: int, feature_names, seed: int) -> dict:
-        """Everything that determines the bank's content (JSON-ready): the cache key and the metadata
-        stored in (and checked against) the file.
+        """Everything that determines the bank's content (JSON-ready).
+
+        The cache key and the metadata stored in (and checked against) the file.
 
         The simulated signals are identified by the system, the simulation settings' digest (which holds
         ``SIMULATOR_VERSION``), the depth grid and the crack of each depth (scenario, angle, face width,
@@ -218,8 +224,11 @@ class FeatureBank:
     def get(cls, system, growth, settings: MeasurementSettings, speeds_rpm, loads, *, n_depths: int = 53,
             n_draws: int = 128, feature_names=DEFAULT_FEATURES, seed: int = 0,
             cache_dir: str | os.PathLike | None = "cache/envs", progress: bool = True) -> FeatureBank:
-        """The bank for these parameters: from memory, from ``cache_dir`` (metadata and content digest
-        checked; a stale, damaged or foreign file is rebuilt), or built (and cached atomically)."""
+        """The bank for these parameters: from memory, from ``cache_dir``, or built.
+
+        From ``cache_dir``: metadata and content digest checked; a stale, damaged or foreign file is
+        rebuilt.  A built bank is cached atomically.
+        """
         spec = cls.spec(system, growth, settings, speeds_rpm, loads, n_depths, n_draws, feature_names, seed)
         key = cls.key_of(spec)
         if key in _BANKS:
@@ -229,7 +238,7 @@ class FeatureBank:
         if path is not None and path.exists():
             try:
                 bank = cls.load(path, spec)
-            except Exception as exc:  # noqa: BLE001  (any unreadable or stale file is rebuilt, never used)
+            except Exception as exc:  # any unreadable or stale file is rebuilt, never used
                 log.warning("feature bank %s not used (%s): rebuilding", path, exc)
         if bank is None:
             bank = cls.build(system, growth, settings, speeds_rpm, loads, n_depths=n_depths, n_draws=n_draws,

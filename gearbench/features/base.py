@@ -28,8 +28,10 @@ class FeatureWarning(UserWarning):
 
 
 def check_records(X) -> dict[int, str]:
-    """{record index: reason} for the rows of X (n_records, n_samples) that cannot give features:
-    non-finite samples, or a constant record."""
+    """{record index: reason} for the rows of X that cannot give features.
+
+    X is (n_records, n_samples); reasons: non-finite samples, or a constant record.
+    """
     X = np.asarray(X, dtype=np.float64)
     out = {}
     with np.errstate(all="ignore"):
@@ -70,6 +72,7 @@ class SignalFeature(TransformerMixin, BaseEstimator):
         pass
 
     def fit(self, X, y=None):
+        """Validate X (n_records, n_samples), fit the baseline on the usable records; return self."""
         X = validate_data(self, X, dtype=np.float64, ensure_all_finite=False)
         self._check_params(X)
         problems = check_records(X)
@@ -91,6 +94,7 @@ class SignalFeature(TransformerMixin, BaseEstimator):
         return self
 
     def transform(self, X):
+        """Features (n_records, n_features) of X; NaN rows for records that cannot give features."""
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, reset=False, ensure_all_finite=False)
         self._check_params(X)
@@ -117,6 +121,7 @@ class SignalFeature(TransformerMixin, BaseEstimator):
         pass
 
     def get_feature_names_out(self, input_features=None):
+        """Names of the output features."""
         check_is_fitted(self)
         return np.asarray(self._names(), dtype=object)
 
@@ -127,10 +132,11 @@ class SignalFeature(TransformerMixin, BaseEstimator):
 
 
 class SynchronousMixin:
-    """Parameters and preparation of the synchronous signals (needs constant speed with
-    ``samples_per_rev`` = fs / shaft_frequency an integer; for a varying speed resample to the
-    angle domain first with :func:`gearbench.signals.angular_resample` and pass the angle-domain
-    records with ``samples_per_rev`` = points per revolution).
+    """Parameters and preparation of the synchronous signals.
+
+    Needs constant speed with ``samples_per_rev`` = fs / shaft_frequency an integer; for a varying
+    speed resample to the angle domain first with :func:`gearbench.signals.angular_resample` and
+    pass the angle-domain records with ``samples_per_rev`` = points per revolution.
 
     signal: "raw" (as given), "tsa" (mean of the complete revolutions, cut from sample 0),
     "difference" (TSA − regular: mean, ``shaft_orders``, mesh harmonics and ±``n_sidebands``

@@ -22,6 +22,7 @@ SETS = ("standard", "diagnostic", "all")
 
 
 def register(subparsers) -> None:
+    """Add the ``features`` command to ``subparsers``."""
     p = subparsers.add_parser("features", help="condition indicators of the records of a run (.npz → .csv)",
                               description=__doc__.splitlines()[0],
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -52,6 +53,7 @@ def _transformers(name: str, fs: float, fr: float, z: int):
 
 
 def run_features(args) -> int:
+    """Run ``gearbench features``: condition indicators of the records of an .npz, written as .csv."""
     import csv
     import math
 
@@ -77,7 +79,7 @@ def run_features(args) -> int:
         if fr is None:
             a = np.atleast_2d(angle)
             fr = float(np.mean((a[:, -1] - a[:, 0]) / ((a.shape[1] - 1) / fs)) / (2 * math.pi))
-        ppr = args.points_per_rev or int(round(fs / fr))
+        ppr = args.points_per_rev or round(float(fs / fr))
         x = angular_resample(yp, angle, ppr)
         x = x.reshape(x.shape[0], -1)
         fs_eff = ppr * fr

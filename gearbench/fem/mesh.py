@@ -42,6 +42,7 @@ class SizeField:
     features: tuple = field(default_factory=tuple)  # ((points (n,2), h0), ...)
 
     def __call__(self, x):
+        """Target edge length (m) at points x (n, 2): min(h_max, h0 + grading·distance) over the features."""
         from scipy.spatial import cKDTree
 
         x = np.atleast_2d(x)
@@ -58,7 +59,7 @@ def resample(xy, size, keep_ends=True):
     s = np.concatenate([[0.0], np.cumsum(seg)])
     mid = 0.5 * (xy[:-1] + xy[1:])
     dens = np.concatenate([[0.0], np.cumsum(seg / size(mid))])  # number of elements up to s
-    n = max(1, int(math.ceil(dens[-1] - 1e-9)))
+    n = max(1, math.ceil(dens[-1] - 1e-9))
     targets = np.linspace(0.0, dens[-1], n + 1)
     st = np.interp(targets, dens, s)
     out = np.column_stack([np.interp(st, s, xy[:, 0]), np.interp(st, s, xy[:, 1])])
@@ -81,6 +82,7 @@ class TriMesh:
 
     @property
     def n_nodes(self) -> int:
+        """Number of mesh nodes."""
         return self.p.shape[0]
 
 

@@ -30,6 +30,7 @@ difference of the two is reported as the local part.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import time
@@ -111,12 +112,15 @@ class ToothCompliance:
 
     @property
     def stiffness(self) -> np.ndarray:
+        """Tooth stiffness 1 / compliance (N/m for the whole face width)."""
         return 1.0 / self.compliance
 
 
 def crack_segment(gear: Gear, crack: Crack, start_radius: float):
-    """(mouth, tip) of the crack in the tooth frame (m): from the +h fillet point at ``start_radius``
-    along (−sin αc, cos αc), length q0."""
+    """(mouth, tip) of the crack in the tooth frame (m).
+
+    From the +h fillet point at ``start_radius`` along (−sin αc, cos αc), length q0.
+    """
     fil, _ = flank(gear)
     r = np.hypot(fil[:, 0], fil[:, 1])
     if not (r[0] < start_radius < r[-1]):
@@ -134,8 +138,11 @@ def crack_segment(gear: Gear, crack: Crack, start_radius: float):
 
 
 def hertz_half_width(force_per_width, radius_1, radius_2, youngs_modulus, poisson_ratio):
-    """Half width b = √(4·F'·R/(π·E*)) of the contact of two cylinders (plane strain, same material),
-    1/R = 1/R1 + 1/R2, 1/E* = 2(1 − ν²)/E (Johnson, Contact Mechanics, 1985, eq. 4.43)."""
+    """Half width b (m) of the Hertz contact of two cylinders.
+
+    Half width b = √(4·F'·R/(π·E*)) of the contact of two cylinders (plane strain, same material),
+    1/R = 1/R1 + 1/R2, 1/E* = 2(1 − ν²)/E (Johnson, Contact Mechanics, 1985, eq. 4.43).
+    """
     rr = radius_1 * radius_2 / (radius_1 + radius_2)
     e_star = youngs_modulus / (2 * (1 - poisson_ratio ** 2))
     return np.sqrt(4 * force_per_width * rr / (math.pi * e_star))
@@ -285,9 +292,11 @@ def tooth_compliance(system: GearSystem, member: str = "pinion", s=None, crack: 
 
 
 def _crack_constraints(tri, model: ElasticModel, crack_xy):
-    """Sparse B (n_pairs, n_dofs): B·u = normal opening of each pair of coincident crack-face nodes
-    (vertices and the mid-side nodes of the crack edges; the tip is shared), the normal pointing
-    from the − face to the + face."""
+    """Sparse B (n_pairs, n_dofs): the normal opening of each pair of coincident crack-face nodes.
+
+    B·u = normal opening of each pair of coincident crack-face nodes (vertices and the mid-side
+    nodes of the crack edges; the tip is shared), the normal pointing from the − face to the + face.
+    """
     from scipy.sparse import coo_matrix
 
     mouth, tip = crack_xy
@@ -302,8 +311,8 @@ def _crack_constraints(tri, model: ElasticModel, crack_xy):
         copy = dict(zip(minus.tolist(), plus.tolist(), strict=True))
         tip_node = int(tri.crack_tip)
         copy[tip_node] = tip_node
-        chain = minus.tolist() + [tip_node]
-        for a, b in zip(chain[:-1], chain[1:], strict=True):
+        chain = [*minus.tolist(), tip_node]
+        for a, b in itertools.pairwise(chain):
             fm = key[tuple(sorted((a, b)))]
             fp = key[tuple(sorted((copy[a], copy[b])))]
             pairs.append((fd[:, fm], fd[:, fp]))
@@ -339,8 +348,11 @@ def _crack_contact(model: ElasticModel, b_mat, u):
 
 
 def _lcp(g, g0, max_iter: int = 500):
-    """λ ≥ 0 with w = g0 + G·λ ≥ 0 and λ·w = 0 (G symmetric positive definite): active-set iteration
-    (Kunisch & Rendl's primal–dual active set, finite for an M-matrix and in practice here)."""
+    """Solve the linear complementarity problem λ ≥ 0, w = g0 + G·λ ≥ 0, λ·w = 0 by active sets.
+
+    λ ≥ 0 with w = g0 + G·λ ≥ 0 and λ·w = 0 (G symmetric positive definite): active-set iteration
+    (Kunisch & Rendl's primal–dual active set, finite for an M-matrix and in practice here).
+    """
     n = g0.size
     tol = 1e-10 * np.abs(g0).max()
     active = g0 < 0

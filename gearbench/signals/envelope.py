@@ -36,8 +36,10 @@ def check_frequency_band(band, fs: float, name: str = "band") -> tuple[float, fl
 
 
 def band_mask(n: int, fs: float, lo, hi) -> np.ndarray:
-    """Boolean rfft-bin mask (…, n//2+1) of f_lo <= f_b < f_hi (f_hi = fs/2 includes Nyquist), DC out;
-    ``lo``/``hi`` may be arrays (one band per record)."""
+    """Boolean rfft-bin mask (…, n//2+1) of f_lo <= f_b < f_hi.
+
+    f_hi = fs/2 includes Nyquist; DC out; ``lo``/``hi`` may be arrays (one band per record).
+    """
     f = np.fft.rfftfreq(n, 1.0 / fs)
     lo = np.asarray(lo, dtype=np.float64)[..., None]
     hi = np.asarray(hi, dtype=np.float64)[..., None]
@@ -48,7 +50,7 @@ def band_mask(n: int, fs: float, lo, hi) -> np.ndarray:
 
 def analytic_from_spectrum(spectrum: np.ndarray, mask: np.ndarray, n: int) -> np.ndarray:
     """Analytic signal (…, n) of the bins ``mask`` of an rfft ``spectrum`` of records of n samples."""
-    full = np.zeros(spectrum.shape[:-1] + (n,), dtype=np.complex128)
+    full = np.zeros((*spectrum.shape[:-1], n), dtype=np.complex128)
     m = spectrum.shape[-1]
     full[..., :m] = np.where(mask, 2.0 * spectrum, 0.0)
     if n % 2 == 0:

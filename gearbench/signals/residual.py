@@ -67,9 +67,12 @@ def subtract_reference(x, reference, *, max_shift: int = 0) -> np.ndarray:
 
 def order_mask(n_samples: int, n_revs: int, n_teeth: int, *, mesh: bool = True, n_sidebands: int = 0,
                shaft_orders=(), dc: bool = False) -> np.ndarray:
-    """Boolean mask over the rfft bins of a record of ``n_revs`` revolutions (bin b = order b/n_revs)
-    selecting: the mean (``dc``), the ``shaft_orders``, the mesh harmonics k·Z (``mesh``) and their
-    sidebands k·Z ± m for m = 1..n_sidebands, all up to the Nyquist order."""
+    """Boolean mask over the rfft bins of the regular meshing components of a record.
+
+    Bin b is order b/n_revs of a record of ``n_revs`` revolutions.  Selected: the mean (``dc``), the
+    ``shaft_orders``, the mesh harmonics k·Z (``mesh``) and their sidebands k·Z ± m for m =
+    1..n_sidebands, all up to the Nyquist order.
+    """
     n_samples = v.integer("n_samples", n_samples, lo=2)
     n_revs = v.integer("n_revs", n_revs, lo=1)
     n_teeth = v.integer("n_teeth", n_teeth, lo=1)
@@ -113,14 +116,14 @@ def regular_signal(x, n_teeth: int, *, n_revs: int = 1, n_sidebands: int = 1, sh
 
 
 def difference_signal(x, n_teeth: int, *, n_revs: int = 1, n_sidebands: int = 1, shaft_orders=(1,)):
-    """d = x − regular_signal(x): input of FM4, M6A, M8A."""
+    """Difference signal d = x − regular_signal(x): input of FM4, M6A, M8A."""
     xa, one_d = as_records("x", x)
     m = order_mask(xa.shape[1], n_revs, n_teeth, n_sidebands=n_sidebands, shaft_orders=shaft_orders, dc=True)
     return restore(order_filter(xa, m), one_d)
 
 
 def residual_signal(x, n_teeth: int, *, n_revs: int = 1, n_sidebands: int = 0, shaft_orders=(1,)):
-    """x without mean, shaft orders and mesh harmonics (and sidebands ≤ n_sidebands): input of NA4."""
+    """Residual signal: x without mean, shaft orders and mesh harmonics (and sidebands ≤ n_sidebands): input of NA4."""
     return difference_signal(x, n_teeth, n_revs=n_revs, n_sidebands=n_sidebands, shaft_orders=shaft_orders)
 
 
@@ -156,7 +159,7 @@ def comb_filter(x, fs: float, f0: float, *, bandwidth: float = 0.0, method: str 
     f = np.fft.rfftfreq(n, 1.0 / fs)
     spec = np.fft.rfft(xa, axis=1)
     df = fs / n
-    for k in range(1, int(math.floor((fs / 2) / f0)) + 1):
+    for k in range(1, math.floor((fs / 2) / f0) + 1):
         fk = k * f0
         sel = np.abs(f - fk) <= max(bandwidth, 0.5 * df * (1 + 1e-9))
         spec[:, sel] = 0.0
@@ -206,15 +209,18 @@ def ar_residual(x, a, *, mode: str = "valid") -> np.ndarray:
 
 
 def ljung_box(e, lags: int = 20):
-    """Ljung–Box portmanteau statistic Q = N(N+2) Σ_{k=1}^{h} ρ_k² / (N − k) and its p-value
-    against χ²(h) (white noise gives Q ≈ h).  ρ_k: normalised autocorrelation of the mean-removed
-    record.  Returns (Q, p) arrays of shape (n_records,) (scalars for 1-D input)."""
+    """Ljung–Box portmanteau statistic Q and its p-value.
+
+    Q = N(N+2) Σ_{k=1}^{h} ρ_k² / (N − k), p-value against χ²(h) (white noise gives Q ≈ h).  ρ_k:
+    normalised autocorrelation of the mean-removed record.  Returns (Q, p) arrays of shape
+    (n_records,) (scalars for 1-D input).
+    """
     from scipy.stats import chi2
     ea, one_d = as_records("e", e, min_length=3)
     lags = v.integer("lags", lags, lo=1, hi=ea.shape[1] - 2)
     n = ea.shape[1]
     z = ea - ea.mean(axis=1, keepdims=True)
-    m = 1 << int(math.ceil(math.log2(2 * n)))
+    m = 1 << math.ceil(math.log2(2 * n))
     sp = np.fft.rfft(z, n=m, axis=1)
     ac = np.fft.irfft(sp * np.conj(sp), n=m, axis=1)[:, : lags + 1]
     rho = ac[:, 1:] / ac[:, :1]
@@ -232,15 +238,18 @@ except ModuleNotFoundError:  # pragma: no cover
     _BASES = (object,)
 
     def validate_data(*args, **kwargs):
+        """Stand-in when scikit-learn is missing: raise ``ModuleNotFoundError`` naming the extra."""
         raise ModuleNotFoundError("ARResidual needs scikit-learn: pip install 'gearbench[ml]'")
 
     check_is_fitted = validate_data
 
 
 class ARResidual(*_BASES):
-    """AR residual as a scikit-learn transformer: ``fit`` on healthy records (rows of X, one shared
-    Burg model of order ``order``), ``transform`` returns the prediction error e (n_records,
-    n_samples − order) (``mode="valid"``) or (n_records, n_samples) (``mode="same"``).
+    """AR residual as a scikit-learn transformer.
+
+    ``fit`` on healthy records (rows of X, one shared Burg model of order ``order``), ``transform``
+    returns the prediction error e (n_records, n_samples − order) (``mode="valid"``) or (n_records,
+    n_samples) (``mode="same"``).
 
     Fitted attributes: ``coef_`` (order+1,), prediction polynomial; ``noise_variance_`` (σ²);
     ``n_features_in_``.
@@ -251,6 +260,7 @@ class ARResidual(*_BASES):
         self.mode = mode
 
     def fit(self, X, y=None):
+        """Fit one Burg AR model of order ``order`` to the healthy records X; return self."""
         X = validate_data(self, X, dtype=np.float64)
         if X.shape[1] <= self.order:
             raise ValueError(f"n_features = {X.shape[1]} (samples per record) must exceed "
@@ -259,11 +269,13 @@ class ARResidual(*_BASES):
         return self
 
     def transform(self, X):
+        """Prediction error of the fitted AR model on the records X."""
         check_is_fitted(self, "coef_")
         X = validate_data(self, X, dtype=np.float64, reset=False)
         return ar_residual(X, self.coef_, mode=self.mode)
 
     def get_feature_names_out(self, input_features=None):
+        """Names ``ar_residual<i>`` of the output samples."""
         check_is_fitted(self, "coef_")
         n = self.n_features_in_ - (self.order if self.mode == "valid" else 0)
         return np.asarray([f"ar_residual{i}" for i in range(n)], dtype=object)

@@ -31,8 +31,10 @@ METHODS = ("linear", "cubic")
 
 
 def check_angle(angle, n_samples: int, n_records: int) -> tuple[np.ndarray, bool]:
-    """Validate a tachometer angle: shape (n_samples,) shared or (n_records, n_samples), finite,
-    strictly increasing.  Returns it as a 2-D float64 array and whether it is shared."""
+    """Validate a tachometer angle: shape (n_samples,) shared or (n_records, n_samples), finite, strictly increasing.
+
+    Returns it as a 2-D float64 array and whether it is shared.
+    """
     a, shared = as_records("angle", angle)
     if a.shape[1] != n_samples or (not shared and a.shape[0] != n_records):
         raise ValueError(f"angle must have shape ({n_samples},) or ({n_records}, {n_samples}) to match x, "
@@ -48,7 +50,7 @@ def check_angle(angle, n_samples: int, n_records: int) -> tuple[np.ndarray, bool
 
 def _n_revs(theta0: float, theta_last: float, k0: int, points_per_rev: int) -> int:
     span = (theta_last - TWO_PI * k0) / TWO_PI + 1.0 / points_per_rev
-    return int(math.floor(span + 1e-9))
+    return math.floor(span + 1e-9)
 
 
 def _resolve_n_revs(n_revs, avail: int, why: str) -> int:

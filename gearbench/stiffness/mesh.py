@@ -103,6 +103,7 @@ class MeshGrid:
     # -- layout ---------------------------------------------------------------------------------
     @property
     def n_segments(self) -> int:
+        """Number of stiffness segments."""
         return int(self.n_cells.size)
 
     @property
@@ -122,6 +123,7 @@ class MeshGrid:
 
     @property
     def n_nodes(self) -> int:
+        """Number of spline nodes: cells plus one per segment."""
         return int(self.n_cells.sum() + self.n_segments)
 
     @cached_property
@@ -148,9 +150,11 @@ class MeshGrid:
 
     # -- the interpolant ------------------------------------------------------------------------
     def coefficients(self, values) -> np.ndarray:
-        """Spline coefficients (..., n_cells_total, DEGREE + 1) of node values (..., n_nodes), each
-        segment on its own.  Segments whose values equal those of the first entry along the first axis
-        (the cases: every mesh cycle the crack does not touch) are fitted once and copied."""
+        """Spline coefficients (..., n_cells_total, DEGREE + 1) of node values (..., n_nodes), each segment on its own.
+
+        Segments whose values equal those of the first entry along the first axis (the cases: every
+        mesh cycle the crack does not touch) are fitted once and copied.
+        """
         values = np.asarray(values, dtype=float)
         lead = values.shape[:-1]
         v = values.reshape(lead[0] if lead else 1, -1, self.n_nodes)             # (cases, R, nodes)
@@ -172,8 +176,11 @@ class MeshGrid:
         return out.reshape(*lead, -1, spline.DEGREE + 1)
 
     def evaluate(self, coef, angle, segment=None) -> np.ndarray:
-        """Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef`` (..., n_cells,
-        DEGREE + 1); ``segment`` forces the segment of each angle (one-sided values at breakpoints)."""
+        """Interpolated values (..., n_angles) at pinion angles ``angle`` (rad) from ``coef``.
+
+        ``coef`` is (..., n_cells, DEGREE + 1); ``segment`` forces the segment of each angle (one-sided
+        values at breakpoints).
+        """
         angle = np.atleast_1d(np.asarray(angle, dtype=float))
         seg = self.segment_of(angle) if segment is None else np.broadcast_to(np.asarray(segment), angle.shape)
         start = self.breakpoints[seg]
@@ -258,8 +265,10 @@ class MeshStiffness:
         return np.any(self.active & (self.tooth == 0), axis=1)
 
     def km_at(self, angle, case: int = 0) -> np.ndarray:
-        """Km (N/m) at pinion angles ``angle`` (rad) from the spline between the breakpoints
-        (right-continuous at a breakpoint)."""
+        """Km (N/m) at pinion angles ``angle`` (rad).
+
+        From the spline between the breakpoints (right-continuous at a breakpoint).
+        """
         return self.grid.evaluate(self.grid.coefficients(self.km[case]), angle)
 
 
@@ -318,7 +327,7 @@ def mesh_stiffness(system: GearSystem, crack=None, method: int = DEFAULT_METHOD,
     m = grid.cycle_segments
 
     # one mesh cycle: node offsets, and per segment type which slots are in contact
-    offs = np.array(grid.cycle_offsets + (tm,))
+    offs = np.array((*grid.cycle_offsets, tm))
     per = [offs[j] + (offs[j + 1] - offs[j]) * np.arange(grid.n_cells[j] + 1) / grid.n_cells[j] for j in range(m)]
     cyc_off = np.concatenate(per)                                          # (n_cyc_nodes,)
     cyc_type = np.concatenate([np.full(p.size, j) for j, p in enumerate(per)])
@@ -337,7 +346,7 @@ def mesh_stiffness(system: GearSystem, crack=None, method: int = DEFAULT_METHOD,
     beam_p = ToothBeam.of(pair.pinion, system.root_model, system.crack_start)
     beam_g = ToothBeam.of(pair.gear, system.root_model, system.crack_start)
     # the healthy pinion tooth is the last case of the batch, so it is computed in the same call
-    tp = tooth_terms(beam_p, a1p, cases + [None], method, e_mod, g_mod, n_slices)
+    tp = tooth_terms(beam_p, a1p, [*cases, None], method, e_mod, g_mod, n_slices)
     tg = tooth_terms(beam_g, a1g, [None], method, e_mod, g_mod, n_slices)
     kt_p, kt_ph = tp["tooth"][:-1], tp["tooth"][-1]
     kt_g = tg["tooth"][0]

@@ -164,10 +164,7 @@ class ToothBeam:
         h, uu, _ = self._involute(alpha)
         order = np.argsort(uu)
         out = np.interp(u, uu[order], h[order])
-        if self.fillet_u.size:
-            below = np.interp(u, self.fillet_u, self.fillet_h)
-        else:
-            below = np.full_like(u, self.h_base)
+        below = np.interp(u, self.fillet_u, self.fillet_h) if self.fillet_u.size else np.full_like(u, self.h_base)
         return np.where(u < self.u_base, below, out)
 
     def load_point(self, alpha1):
@@ -232,7 +229,8 @@ class ToothBeam:
         """P(s)^γ, s ∈ [0, 1]: normalised flank from the crack start (1) to the tip (0), method 3.
 
         γ = ``exponent`` (default :data:`METHOD3_CALIBRATED_EXPONENT`): γ = 1 is the flank itself,
-        γ < 1 bulges the limiting curve outwards (less dead zone), γ > 1 inwards."""
+        γ < 1 bulges the limiting curve outwards (less dead zone), γ > 1 inwards.
+        """
         g = METHOD3_CALIBRATED_EXPONENT if exponent is None else v.positive("exponent", exponent)
         s = np.linspace(0.0, 1.0, _N_SHAPE)
         hx = self.half_thickness(self.u_crack + s * (self.u_tip - self.u_crack))
@@ -242,7 +240,7 @@ class ToothBeam:
 
 
 def crack_slices(beam: ToothBeam, cracks, n_slices: int):
-    """hq and u_tip of each slice for each crack, shape (n_cases, n_slices), and slice widths."""
+    """Crack-tip coordinates hq and u_tip of each slice for each crack, shape (n_cases, n_slices), and slice widths."""
     gear = beam.gear
     w = gear.face_width
     z = (np.arange(n_slices) + 0.5) * w / n_slices

@@ -25,8 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin, RegressorMixin
-from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from ._targets import binary_classes
 
 
 def _torch():
@@ -182,12 +183,7 @@ class CNNDetector(ClassifierMixin, _CNNBase):
     def fit(self, X, y, X_val=None, y_val=None):
         """Fit on (X, y); ``X_val, y_val`` (optional, both or neither) stop training early."""
         X, y = validate_data(self, X, y, dtype=np.float32)
-        check_classification_targets(y)
-        if type_of_target(y, input_name="y", raise_unknown=True) == "multiclass":
-            raise ValueError("Only binary classification is supported (healthy 0 / cracked 1).")
-        self.classes_ = np.unique(y)
-        if self.classes_.size != 2:
-            raise ValueError(f"CNNDetector needs two classes (healthy 0, cracked 1), got {self.classes_.size} class")
+        self.classes_ = binary_classes(self, y)
         X_val, y_val = self._validation(X_val, y_val)
         if y_val is not None:
             y_val = (y_val == self.classes_[1]).astype(np.float32)

@@ -29,10 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
-from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._columns import column_index
+from ._targets import binary_classes
 from .condition import OPERATING_POINT, ConditionNormalizer
 
 
@@ -74,13 +74,7 @@ class NA4StarDetector(ClassifierMixin, BaseEstimator):
         X, y = validate_data(self, X, y, dtype=np.float64)
         if not 0 < self.false_alarm < 1:
             raise ValueError(f"false_alarm = {self.false_alarm} is outside the allowed range (0, 1)")
-        check_classification_targets(y)
-        if type_of_target(y, input_name="y", raise_unknown=True) == "multiclass":
-            raise ValueError("Only binary classification is supported (healthy 0 / cracked 1).")
-        self.classes_ = np.unique(y)
-        if self.classes_.size != 2:
-            raise ValueError(f"NA4StarDetector needs healthy (0) and cracked (1) training recordings, "
-                             f"got {self.classes_.size} class")
+        self.classes_ = binary_classes(self, y)
         self.m2_column_ = column_index(self, self.m2, "m2")
         self.m4_column_ = column_index(self, self.m4, "m4")
         self.op_columns_ = [column_index(self, c, "operating_point") for c in self.operating_point]

@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin, RegressorMixin
-from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from ._targets import binary_classes
 
 #: ridge penalties on unit-norm features (Dempster et al.'s range 10^[-3, 3], one per decade)
 DEFAULT_ALPHAS = tuple(float(a) for a in np.logspace(-3, 3, 7))
@@ -207,13 +208,7 @@ class MiniRocketDetector(ClassifierMixin, _RocketBase):
     def fit(self, X, y, X_val=None, y_val=None):
         """Fit on (X, y); ``X_val, y_val`` (optional, both or neither) choose the penalty by AUROC."""
         X, y = validate_data(self, X, y, dtype=np.float32)
-        check_classification_targets(y)
-        if type_of_target(y, input_name="y", raise_unknown=True) == "multiclass":
-            raise ValueError("Only binary classification is supported (healthy 0 / cracked 1).")
-        self.classes_ = np.unique(y)
-        if self.classes_.size != 2:
-            raise ValueError(f"{type(self).__name__} needs two classes (healthy 0, cracked 1), "
-                             f"got {self.classes_.size} class")
+        self.classes_ = binary_classes(self, y)
         t = np.where(y == self.classes_[1], 1.0, -1.0)
         score = None
         if (X_val is None) != (y_val is None):

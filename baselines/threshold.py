@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
-from sklearn.utils.multiclass import check_classification_targets, type_of_target
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ._columns import column_index
+from ._targets import binary_classes
 
 
 class ThresholdDetector(ClassifierMixin, BaseEstimator):
@@ -37,13 +37,7 @@ class ThresholdDetector(ClassifierMixin, BaseEstimator):
         X, y = validate_data(self, X, y)
         if not 0 < self.false_alarm < 1:
             raise ValueError(f"false_alarm = {self.false_alarm} is outside the allowed range (0, 1)")
-        check_classification_targets(y)
-        if type_of_target(y, input_name="y", raise_unknown=True) == "multiclass":
-            raise ValueError("Only binary classification is supported (healthy 0 / cracked 1).")
-        self.classes_ = np.unique(y)
-        if self.classes_.size != 2:
-            raise ValueError("ThresholdDetector needs healthy (0) and cracked (1) training recordings, "
-                             f"got {self.classes_.size} class")
+        self.classes_ = binary_classes(self, y)
         self.column_ = column_index(self, self.feature, "feature")
         x = X[:, self.column_]
         healthy = y == self.classes_[0]

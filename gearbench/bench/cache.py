@@ -79,13 +79,7 @@ def read_table(path, key: dict):
     except Exception as exc:  # any failure to read means: rebuild
         _reject(path, f"cannot be read ({type(exc).__name__}: {exc})")
         return None
-    if meta.get("key") != key:
-        _reject(path, "was made from other inputs or parameters (stale key)")
-        return None
-    if meta.get("sha256") != _frame_digest(df):
-        _reject(path, "does not match its stored digest (corrupt)")
-        return None
-    return df
+    return df if _matches(path, meta, key, _frame_digest(df)) else None
 
 
 def write_table(path, key: dict, df) -> Path:
@@ -113,13 +107,18 @@ def read_array(path, key: dict):
     except Exception as exc:  # any failure to read means: rebuild
         _reject(path, f"cannot be read ({type(exc).__name__}: {exc})")
         return None
+    return a if _matches(path, meta, key, _array_digest(a)) else None
+
+
+def _matches(path: Path, meta: dict, key: dict, digest: str) -> bool:
+    """Whether a cached file's stored key and SHA-256 are ``key`` and ``digest`` (else warned, False)."""
     if meta.get("key") != key:
         _reject(path, "was made from other inputs or parameters (stale key)")
-        return None
-    if meta.get("sha256") != _array_digest(a):
+        return False
+    if meta.get("sha256") != digest:
         _reject(path, "does not match its stored digest (corrupt)")
-        return None
-    return a
+        return False
+    return True
 
 
 def write_array(path, key: dict, a: np.ndarray) -> Path:

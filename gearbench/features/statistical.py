@@ -185,7 +185,7 @@ def healthy_rows(y, n: int) -> np.ndarray:
     return rows
 
 
-class NA4Star(_Statistic):
+class NA4Star(NA4):
     """NA4*: kurtosis of the residual normalised by the variance of a healthy baseline.
 
     NA4* = m4(r) / M̃2², M̃2 the mean residual variance of a healthy baseline (Decker, Handschuh &
@@ -196,7 +196,6 @@ class NA4Star(_Statistic):
     """
 
     name = "na4_star"
-    _default_signal = "residual"
     _uses_y = True
 
     def _fit(self, X, y=None):
@@ -204,15 +203,6 @@ class NA4Star(_Statistic):
         self.baseline_m2_ = float(np.mean(_stats.central_moments(r, (2,))[2]))
         if not self.baseline_m2_ > 0:
             raise ValueError("NA4* baseline residual variance is zero: fit on healthy records with a residual")
-
-    def _compute(self, X):
-        r = self._input(X)[self._signal]
-        return _stats.central_moments(r, (2, 4))[4] / self.baseline_m2_**2
-
-    def transform(self, X):
-        """NA4* of the records of X (needs the healthy baseline of ``fit``)."""
-        check_is_fitted(self, "baseline_m2_")
-        return super().transform(X)
 
 
 def energy_operator_kurtosis(x, circular: bool) -> np.ndarray:

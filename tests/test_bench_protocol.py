@@ -219,9 +219,10 @@ def test_vectorised_bootstrap_equals_the_plain_loop():
     idx = {u: np.flatnonzero(unit == u) for u in boot.units}
     loop = {k: [] for k in stats}
     for b in range(boot.n_boot):
-        ix = np.concatenate([idx[u] for u in boot.units[boot.picks[b]]])
-        loop["auroc"].append(np.mean([metrics.stratified_auroc(y[ix][rep[ix] == r], s[ix][rep[ix] == r],
-                                                               fold[ix][rep[ix] == r]) for r in (0, 1)]))
+        drawn = boot.units[boot.picks[b]]
+        ix = np.concatenate([idx[u] for u in drawn])
+        loop["auroc"].append(np.mean([metrics.resampled_auroc_loop(y[rep == r], s[rep == r], fold[rep == r],
+                                                                   unit[rep == r], drawn) for r in (0, 1)]))
         loop["tpr"].append(np.mean(flag[ix][y[ix]]))
         loop["fpr"].append(np.mean(flag[ix][~y[ix]]))
         loop["earliest"].append(metrics.earliest_detectable(flag[ix], y[ix], level[ix]))
@@ -289,3 +290,24 @@ def test_paired_differences_ranks_and_aggregate(fake, tmp_path):
     text = (tmp_path / "lb" / "paired.md").read_text()
     assert "12 units / " in text
     assert "ties with the best" in text
+
+
+def test_resampled_auroc_is_not_biased_towards_the_within_unit_auroc():
+    """Units whose own cracked recordings always outscore their healthy ones (within-unit AUROC 1) but
+    whose offsets mix across units (pooled AUROC well below 1): the resample mean stays at the point
+    estimate (achieved |bias| 0.002 here, tolerance 0.02), while counting pairs across two copies of a unit
+    (the plain concatenation) drifts towards 1 (achieved +0.056) — the bias the correction removes."""
+    rng = np.random.default_rng(11)
+    n_units, per = 30, 20
+    unit = np.repeat(np.arange(n_units), per)
+    y = np.tile(np.arange(per) % 2 == 1, n_units)
+    s = rng.normal(0, 3.0, n_units)[unit] + 0.5 * y + rng.normal(0, 0.05, unit.size)
+    fold = unit % 5
+    boot = metrics.UnitBootstrap(unit, n_boot=400, seed=1)
+    point, reps = boot.replicates(metrics.StratifiedAUROC(y, s, fold, boot.columns(unit), boot.units.size))
+    assert 0.55 < point < 0.8
+    assert abs(reps.mean() - point) < 0.02
+    idx = {u: np.flatnonzero(unit == u) for u in boot.units}
+    naive = [metrics.stratified_auroc(y[ix], s[ix], fold[ix]) for ix in
+             (np.concatenate([idx[u] for u in boot.units[p]]) for p in boot.picks)]
+    assert np.mean(naive) - point > 0.04

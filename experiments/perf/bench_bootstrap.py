@@ -7,8 +7,9 @@ ties) are bootstrapped three ways:
 
 * ``before`` — the implementation of the previous release (``metrics.bootstrap_ci``): per resample,
   ``rng.choice`` of units, concatenation of their rows and a rank-based AUROC (one sort per resample);
-* ``loop`` — the same plain loop on the resamples of :class:`gearbench.bench.metrics.UnitBootstrap`
-  (fold-stratified AUROC, one sort per fold and resample): the reference the vectorised code must equal;
+* ``loop`` — the explicit-pairs oracle :func:`gearbench.bench.metrics.resampled_auroc_loop` on the
+  resamples of :class:`gearbench.bench.metrics.UnitBootstrap` (timed on the first ``--loop-resamples``
+  and scaled): the reference the vectorised code must equal;
 * ``vectorised`` — :class:`~gearbench.bench.metrics.StratifiedAUROC`: pair counts between units computed
   once (one sort per unit and fold), then a quadratic form in the unit counts per resample (timed
   including that set-up).
@@ -46,11 +47,10 @@ def before_bootstrap_ci(metric, arrays: dict, units, *, n_boot: int = 1000, seed
 
 
 def plain_loop(boot: metrics.UnitBootstrap, y, score, fold, unit) -> np.ndarray:
-    idx_of = {u: np.flatnonzero(unit == u) for u in boot.units}
+    """The same resamples by explicit pairs (:func:`gearbench.bench.metrics.resampled_auroc_loop`)."""
     out = np.empty(boot.n_boot)
     for b in range(boot.n_boot):
-        ix = np.concatenate([idx_of[u] for u in boot.units[boot.picks[b]]])
-        out[b] = metrics.stratified_auroc(y[ix], score[ix], fold[ix])
+        out[b] = metrics.resampled_auroc_loop(y, score, fold, unit, boot.units[boot.picks[b]])
     return out
 
 
@@ -60,6 +60,8 @@ def main(argv=None) -> int:
     ap.add_argument("--units", type=int, default=64, help="test units")
     ap.add_argument("--per-unit", type=int, default=192, help="test recordings per unit")
     ap.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples")
+    ap.add_argument("--loop-resamples", type=int, default=20,
+                    help="resamples the explicit-pairs loop runs (its time is scaled to n-boot)")
     ap.add_argument("--out", default=None, help="also write the report to this file")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(0)
@@ -72,23 +74,28 @@ def main(argv=None) -> int:
     before = before_bootstrap_ci(metrics.auroc, {"y": y, "score": score}, unit, n_boot=args.n_boot)
     t_before = time.perf_counter() - t0
     boot = metrics.UnitBootstrap(unit, n_boot=args.n_boot, seed=0)
+    n_loop = min(args.loop_resamples, args.n_boot)
+    sub = metrics.UnitBootstrap(unit, n_boot=args.n_boot, seed=0)
+    sub.picks = boot.picks[:n_loop]  # the first resamples of the same draws
     t0 = time.perf_counter()
-    loop = plain_loop(boot, y, score, fold, unit)
-    t_loop = time.perf_counter() - t0
+    loop = plain_loop(sub, y, score, fold, unit)
+    t_loop = (time.perf_counter() - t0) * args.n_boot / n_loop
     t0 = time.perf_counter()
     _, vec = boot.replicates(metrics.StratifiedAUROC(y, score, fold, boot.columns(unit), boot.units.size))
     t_vec = time.perf_counter() - t0
-    same = bool(np.array_equal(loop, vec))
+    same = bool(np.array_equal(loop, vec[:n_loop]))
     lines = [f"unit bootstrap of AUROC: {args.units} units x {args.per_unit} recordings, 5 folds, "
              f"{args.n_boot} resamples",
              f"before (previous release, one sort per resample): {t_before:8.3f} s  interval {before[0]:.4f} "
              f"{before[1]:.4f}",
-             f"plain loop on the same resamples:                  {t_loop:8.3f} s  interval "
-             f"{metrics.interval(loop)[0]:.4f} {metrics.interval(loop)[1]:.4f}",
+             f"explicit-pairs loop, same resamples:               {t_loop:8.3f} s  (timed on the first {n_loop}, "
+             f"scaled to {args.n_boot})",
              f"vectorised (pair counts per unit, once):           {t_vec:8.3f} s  interval "
              f"{metrics.interval(vec)[0]:.4f} {metrics.interval(vec)[1]:.4f}",
-             f"speed-up vs before: {t_before / t_vec:.0f}x, vs the plain loop: {t_loop / t_vec:.0f}x; "
-             f"replicates identical to the plain loop: {same}"]
+             f"speed-up vs before: {t_before / t_vec:.0f}x, vs the explicit-pairs loop: {t_loop / t_vec:.0f}x; "
+             f"replicates identical to the loop's (first {n_loop}): {same}",
+             "(before counts pairs across two copies of a unit: its interval is of a biased estimator, see "
+             "gearbench.bench.metrics)"]
     text = "\n".join(lines)
     print(text)
     if args.out:

@@ -28,6 +28,15 @@ resample costs a quadratic form over units instead of a sort of its recordings; 
 the plain loop that concatenates the drawn units' recordings (integer and half-integer sums are exact in
 float64; MAE equal to rounding).  All models of a task, and all tasks of a dataset, share the same
 resamples, so paired differences and aggregates over tasks come from the same draws.
+
+AUROC is a statistic of *pairs*: a unit drawn *m* times contributes its own cracked–healthy pairs
+*m* times (once per copy), not *m²*.  A pair of a recording with one from another copy of the same
+unit is not a comparison of two gearboxes that happened to be drawn: counting those pairs would give
+the within-unit comparisons about twice their weight in an average resample, so the bootstrap
+distribution is shifted towards the within-unit AUROC and its percentile interval can miss the point
+estimate (measured on `experiments/quick.toml`, `threshold:raw_rms`: point 0.531, resample mean 0.548,
+interval [0.534, 0.567]; with the correction 0.532 and [0.524, 0.542]).  The loop oracle is
+:func:`resampled_auroc_loop`.
 """
 
 from __future__ import annotations
@@ -257,14 +266,41 @@ class StratifiedAUROC:
             self.D.append(D)
 
     def __call__(self, C: np.ndarray) -> np.ndarray:
-        """AUROC (resamples,) of each row c of unit weights ``C``: cᵀ M_r c / cᵀ D_r c, mean over repetitions r."""
+        """AUROC (resamples,) of each row c of unit weights ``C``, mean over repetitions r.
+
+        ``(cᵀ M_r c − Σ_u (c_u² − c_u) M_r[u, u]) / (cᵀ D_r c − Σ_u (c_u² − c_u) D_r[u, u])``: a unit's own
+        pairs count once per copy, pairs across two copies of one unit not at all (module docstring).
+        """
         auc = np.empty((C.shape[0], len(self.M)))
+        extra = C * C - C  # copies' cross pairs of each unit
         for r, (M, D) in enumerate(zip(self.M, self.D, strict=True)):
-            num = np.einsum("bu,uv,bv->b", C, M, C, optimize=True)
-            den = np.einsum("bu,uv,bv->b", C, D, C, optimize=True)
+            num = np.einsum("bu,uv,bv->b", C, M, C, optimize=True) - extra @ np.diag(M)
+            den = np.einsum("bu,uv,bv->b", C, D, C, optimize=True) - extra @ np.diag(D)
             with np.errstate(invalid="ignore", divide="ignore"):
                 auc[:, r] = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
         return auc.mean(axis=1) if auc.shape[1] > 1 else auc[:, 0]
+
+
+def resampled_auroc_loop(y, score, fold, unit, drawn) -> float:
+    """Fold-stratified AUROC of one resample by explicit pairs (the oracle of :class:`StratifiedAUROC`).
+
+    ``drawn``: the units of the resample, with repeats; each draw is a copy of that unit's recordings.
+    Pairs are formed inside a fold, between copies of different units or within one copy.
+    """
+    y, s, fold, unit = np.asarray(y, dtype=bool), np.asarray(score, dtype=float), np.asarray(fold), np.asarray(unit)
+    ix = np.concatenate([np.flatnonzero(unit == u) for u in drawn])
+    copy = np.concatenate([np.full(int(np.sum(unit == u)), k) for k, u in enumerate(drawn)])
+    num = den = 0.0
+    for f in np.unique(fold[ix]):
+        m = fold[ix] == f
+        pos, neg = m & y[ix], m & ~y[ix]
+        sp, sn = s[ix][pos][:, None], s[ix][neg][None, :]
+        up, un = unit[ix][pos][:, None], unit[ix][neg][None, :]
+        cp, cn = copy[pos][:, None], copy[neg][None, :]
+        keep = (up != un) | (cp == cn)
+        num += float(np.sum(((sp > sn) + 0.5 * (sp == sn)) * keep))
+        den += float(np.sum(keep))
+    return num / den if den > 0 else math.nan
 
 
 def weighted_rate(event, among, col, n_units: int):

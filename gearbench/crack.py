@@ -257,3 +257,48 @@ def grid(scenario: str, depths, *, face_width: float = 20e-3, angle: float = DEF
     """Cracks along ``scenario`` at each progress value of ``depths`` (m) (see :func:`along`)."""
     return [along(scenario, float(d), face_width=face_width, angle=angle, max_depth=max_depth)
             for d in depths]
+
+
+def case_series(scenario: str, system) -> list[Crack]:
+    """The seed's case series of ``scenario`` for a gear system: the one table every command numbers cases by.
+
+    Set A: the Paper II cases (:func:`paper2_cases`, 20 cases, case 1 healthy).  Set B: the Paper IV
+    grid, q0 = 0, 0.1, …, 1.2 mm (13 cases), on set B's face width.
+    """
+    if getattr(system, "name", None) == "B":
+        return grid(scenario, np.round(np.arange(13) * 0.1, 10) * 1e-3, face_width=system.pinion.face_width,
+                    max_depth=1.2e-3)
+    return paper2_cases(scenario)
+
+
+def parse_case_numbers(text: str, n: int) -> list[int]:
+    """1-based case numbers from ``'1,10,20'``, ``'1-5,20'`` or ``'all'`` for a series of ``n`` cases.
+
+    Raises ValueError naming the text and the allowed range for anything else: an empty list, a
+    non-integer, a descending range (``'20-1'``), a case outside [1, n] or a case given twice.
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"cases must be a string such as '1,10,20' or '1-5', got {type(text).__name__}")
+    if text.strip() == "all":
+        return list(range(1, n + 1))
+    out = []
+    for part in (p.strip() for p in text.split(",")):
+        try:
+            if "-" in part:
+                a, b = (int(x) for x in part.split("-"))
+                if b < a:
+                    raise ValueError(f"cases = {text!r}: range {part!r} runs backwards (write {b}-{a})")
+                out.extend(range(a, b + 1))
+            else:
+                out.append(int(part))
+        except ValueError as exc:
+            if "backwards" in str(exc):
+                raise
+            raise ValueError(f"cases = {text!r}: expected 1-based case numbers and ranges such as "
+                             f"'1,10,20', '1-5,20' or 'all'") from exc
+    for c in out:
+        if not 1 <= c <= n:
+            raise ValueError(f"cases = {text!r}: case {c} is outside the allowed range [1, {n}]")
+    if len(set(out)) != len(out):
+        raise ValueError(f"cases = {text!r}: a case is given twice")
+    return out

@@ -17,7 +17,7 @@ comparison of every variant, ``docs/fem/validation.md``):
   20 / 30 mm, r_int = 10 / 15 mm.  The FEM fixes the same bore.  (Until SIMULATOR_VERSION 3 set A
   used 9 mm, a value fitted so that the healthy Km fell within 5 % of the seed; set B's gear 25 mm.)
 * ``root_model = "trochoid"`` — the tooth beam is the rack-generated tooth (ISO 53 profile A,
-  cutter tip radius 0.38 m): involute above the form circle, the trochoid fillet below, fixed on the
+  cutter tip radius 0.38 modules): involute above the form circle, the trochoid fillet below, fixed on the
   root circle where the fillets meet it.  ``"parallel"`` (lines parallel to the centre line below
   the base circle) and ``"base"`` (fixed at the base circle) remain for study.
 * ``fillet_angle = "root"`` and ``fillet_distance = "contact"`` — Sainsot's θf is the half angle

@@ -408,3 +408,28 @@ def test_dataset_build_refuses_a_bad_spec(tmp_path, capsys):
     assert not (tmp_path / "d").exists()
     assert main(["dataset", "build", str(tmp_path / "missing.toml")]) != 0
     assert str(tmp_path / "missing.toml") in error_line(capsys.readouterr().err)
+
+
+def test_simulate_and_stiffness_share_one_case_syntax_and_table(tmp_path, capsys):
+    """`--cases` means the same for both commands: ranges, 'all', and the preset's own case series (set B:
+    the Paper IV grid, case 13 = q0 1.2 mm, for both); backwards ranges and repeats are refused."""
+    from gearbench.crack import case_series, parse_case_numbers
+    from gearbench.presets import get
+
+    assert parse_case_numbers("1-3,20", 20) == [1, 2, 3, 20]
+    assert parse_case_numbers("all", 4) == [1, 2, 3, 4]
+    for bad, why in (("20-1", "runs backwards"), ("1,1", "given twice"), ("x", "expected 1-based"), ("", "expected")):
+        with pytest.raises(ValueError, match=why):
+            parse_case_numbers(bad, 20)
+    b13 = case_series("uniform", get("B"))[12]
+    assert b13.depth == pytest.approx(1.2e-3)
+    out = tmp_path / "b.npz"
+    assert main(["simulate", "--preset", "B", "--scenario", "uniform", "--cases", "12-13", "--revs", "1.2",
+                 "--fs", "50000", "--out", str(out)]) == 0
+    sim = capsys.readouterr().out
+    assert "case 13: " in sim and "1.2" in sim.split("case 13: ")[1].split(";")[0]
+    assert main(["stiffness", "--preset", "B", "--scenario", "uniform", "--cases", "13", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert rows[0]["case"] == 13 and rows[0]["q0_mm"] == pytest.approx(1.2)
+    assert main(["simulate", "--cases", "3-1"]) == 2
+    assert "runs backwards" in error_line(capsys.readouterr().err)

@@ -20,28 +20,15 @@ def _floats(text: str, name: str) -> list[float]:
     return vals
 
 
-def _cases(text: str, n: int) -> list[int]:
-    try:
-        idx = [int(t) for t in text.split(",") if t.strip()]
-    except ValueError as exc:
-        raise ValueError(f"cases = {text!r}: expected comma-separated 1-based case numbers") from exc
-    for i in idx:
-        if not 1 <= i <= n:
-            raise ValueError(f"cases: case {i} is outside the allowed range [1, {n}]")
-    if not idx:
-        raise ValueError("cases: give at least one case")
-    return idx
-
-
 def cmd_simulate(args) -> int:
     """Run ``gearbench simulate``: simulate cases of a scenario, print a summary, save and plot."""
     from .. import presets
-    from ..crack import paper2_cases
+    from ..crack import case_series, parse_case_numbers
     from .settings import SimulationSettings
     from .simulate import simulate
     system = presets.get(args.preset)
-    all_cases = paper2_cases(args.scenario)
-    idx = _cases(args.cases, len(all_cases))
+    all_cases = case_series(args.scenario, system)
+    idx = parse_case_numbers(args.cases, len(all_cases))
     run_idx = idx if 1 in idx else [1, *idx]       # the healthy case for the residual
     cracks = [all_cases[i - 1] for i in run_idx]
     settings = SimulationSettings(model=args.model, revolutions=args.revs, fs=args.fs, method=args.method)
@@ -116,7 +103,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="simulate crack cases and write signals / plots")
     p.add_argument("--preset", default="A", help="parameter set (A, B)")
     p.add_argument("--scenario", default="depth_and_length", choices=SCENARIOS)
-    p.add_argument("--cases", default="1,12,20", help="1-based case numbers of paper2_cases")
+    p.add_argument("--cases", default="1,12,20",
+                   help="case numbers ('1,12,20', '1-5,20' or 'all'; 1-based) of the preset's case series "
+                        "(gearbench.crack.case_series: Paper II for A, the Paper IV grid for B)")
     p.add_argument("--model", default="6dof", choices=MODELS)
     p.add_argument("--revs", type=float, default=4.0, help="pinion revolutions (first dropped)")
     p.add_argument("--fs", type=float, default=200e3, help="sampling rate (Hz)")

@@ -14,32 +14,6 @@ from .mesh import mesh_stiffness
 from .tooth import ToothBeam
 
 
-def parse_cases(text: str, n: int) -> list[int]:
-    """'1,10,20' or '1-5,20' or 'all' → 0-based indices into a series of ``n`` cases."""
-    if text.strip() == "all":
-        return list(range(n))
-    out = []
-    for part in text.split(","):
-        part = part.strip()
-        if "-" in part:
-            a, b = (int(x) for x in part.split("-"))
-            out.extend(range(a, b + 1))
-        else:
-            out.append(int(part))
-    for c in out:
-        if not 1 <= c <= n:
-            raise ValueError(f"cases: case {c} is outside the allowed range [1, {n}]")
-    return [c - 1 for c in out]
-
-
-def series_for(scenario: str, system) -> list:
-    """The seed's case series of a scenario for a preset (Paper II for A, Paper IV grid for B)."""
-    if system.name == "B":
-        return C.grid(scenario, np.round(np.arange(13) * 0.1, 10) * 1e-3, face_width=system.pinion.face_width,
-                      max_depth=1.2e-3)
-    return C.paper2_cases(scenario)
-
-
 def stiffness_table(system, cracks, case_numbers, method: int, points_per_mesh: int, n_slices: int):
     """Rows of min/mean Km and the reduction of the minimum against the healthy tooth."""
     ms = mesh_stiffness(system, [None, *cracks], method=method, points_per_mesh=points_per_mesh,
@@ -82,11 +56,10 @@ def plot_km(ms, labels, path, title):
 
 def _cmd_stiffness(args) -> int:
     system = presets.get(args.preset)
-    cracks_all = series_for(args.scenario, system)
-    idx = parse_cases(args.cases, len(cracks_all))
-    cracks = [cracks_all[i] for i in idx]
-    ms, rows = stiffness_table(system, cracks, [i + 1 for i in idx], args.method, args.points_per_mesh,
-                               args.slices)
+    cracks_all = C.case_series(args.scenario, system)
+    numbers = C.parse_case_numbers(args.cases, len(cracks_all))
+    cracks = [cracks_all[i - 1] for i in numbers]
+    ms, rows = stiffness_table(system, cracks, numbers, args.method, args.points_per_mesh, args.slices)
     if args.json:
         print(json.dumps({"preset": args.preset, "scenario": args.scenario, "method": args.method,
                           "rows": rows}, indent=2))

@@ -427,9 +427,11 @@ def test_simulate_and_stiffness_share_one_case_syntax_and_table(tmp_path, capsys
     assert main(["simulate", "--preset", "B", "--scenario", "uniform", "--cases", "12-13", "--revs", "1.2",
                  "--fs", "50000", "--out", str(out)]) == 0
     sim = capsys.readouterr().out
-    assert "case 13: " in sim and "1.2" in sim.split("case 13: ")[1].split(";")[0]
+    assert "case 13: " in sim
+    assert "1.2" in sim.split("case 13: ")[1].split(";")[0]
     assert main(["stiffness", "--preset", "B", "--scenario", "uniform", "--cases", "13", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
-    assert rows[0]["case"] == 13 and rows[0]["q0_mm"] == pytest.approx(1.2)
+    assert rows[0]["case"] == 13
+    assert rows[0]["q0_mm"] == pytest.approx(1.2)
     assert main(["simulate", "--cases", "3-1"]) == 2
     assert "runs backwards" in error_line(capsys.readouterr().err)

@@ -435,3 +435,19 @@ def test_simulate_and_stiffness_share_one_case_syntax_and_table(tmp_path, capsys
     assert rows[0]["q0_mm"] == pytest.approx(1.2)
     assert main(["simulate", "--cases", "3-1"]) == 2
     assert "runs backwards" in error_line(capsys.readouterr().err)
+    assert main(["simulate", "--revs", "1"]) == 2  # the user's option named, not an internal field
+    err = error_line(capsys.readouterr().err)
+    assert "--revs = 1" in err
+    assert "drop_revolutions" not in err
+
+
+def test_spectrum_plot_reaches_the_structural_modes():
+    """The simulate spectrum plot runs past set A's 6.7 and 12.6 kHz modes by default, never past Nyquist,
+    and refuses a non-positive limit."""
+    from gearbench.dynamics.plots import spectrum_limit
+
+    assert spectrum_limit(50e3) > 12.6e3
+    assert spectrum_limit(20e3) == 10e3
+    assert spectrum_limit(200e3, 30e3) == 30e3
+    with pytest.raises(ValueError, match="fmax"):
+        spectrum_limit(50e3, 0.0)

@@ -31,6 +31,9 @@ def cmd_simulate(args) -> int:
     idx = parse_case_numbers(args.cases, len(all_cases))
     run_idx = idx if 1 in idx else [1, *idx]       # the healthy case for the residual
     cracks = [all_cases[i - 1] for i in run_idx]
+    if not args.revs > 1:
+        raise ValueError(f"--revs = {args.revs:g}: the first revolution is dropped (start-up transient), so "
+                         "give more than 1 (e.g. --revs 1.5)")
     settings = SimulationSettings(model=args.model, revolutions=args.revs, fs=args.fs, method=args.method)
     recs = simulate(system, cracks, settings, snr_db=args.snr, seed=args.seed)
     healthy = recs[run_idx.index(1)]
@@ -53,7 +56,7 @@ def cmd_simulate(args) -> int:
         print(f"wrote {args.out}")
     if args.plot:
         from .plots import plot_records
-        for p in plot_records(shown, healthy, args.plot, labels=[f"case {i}" for i in idx]):
+        for p in plot_records(shown, healthy, args.plot, labels=[f"case {i}" for i in idx], fmax=args.fmax):
             print(f"wrote {p}")
     return 0
 
@@ -114,6 +117,8 @@ def register(subparsers) -> None:
     p.add_argument("--method", type=int, default=3, choices=(1, 2, 3))
     p.add_argument("--out", default=None, help="write signals to this .npz")
     p.add_argument("--plot", default=None, metavar="DIR", help="write time/spectrum/residual PNGs")
+    p.add_argument("--fmax", type=float, default=None,
+                   help="upper frequency of the spectrum plot, Hz (None: 15 kHz, at most Nyquist)")
     p.set_defaults(func=cmd_simulate)
 
     p = subparsers.add_parser("modal", help="eigenfrequencies and FRF at given mesh stiffnesses")

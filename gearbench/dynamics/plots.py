@@ -17,16 +17,30 @@ def spectrum(x, fs):
     return np.fft.rfftfreq(x.size, 1.0 / fs), spec
 
 
-def plot_records(records, healthy, out_dir, labels=None, fmax=5e3):
+#: default upper frequency of the spectrum plot (Hz): above set A's 6.7 and 12.6 kHz modes and the
+#: first mesh harmonics at the datasets' speeds
+SPECTRUM_FMAX = 15e3
+
+
+def spectrum_limit(fs: float, fmax: float | None = None) -> float:
+    """Upper frequency (Hz) of the spectrum plot: ``fmax`` (default :data:`SPECTRUM_FMAX`), at most Nyquist."""
+    limit = SPECTRUM_FMAX if fmax is None else float(fmax)
+    if not limit > 0:
+        raise ValueError(f"fmax = {fmax!r} Hz is outside the allowed range (0, fs/2 = {fs / 2:g}]")
+    return min(limit, fs / 2)
+
+
+def plot_records(records, healthy, out_dir, labels=None, fmax=None):
     """Write time signal, spectrum and residual PNGs of each record into ``out_dir``; return the paths.
 
-    The residual is cracked − healthy, time-aligned (seed Paper II Figs. 11 and 14).
+    The spectrum is drawn on a log amplitude scale up to :func:`spectrum_limit` (so the structural modes
+    beside the mesh harmonics show); the residual is cracked − healthy, time-aligned (seed Paper II
+    Figs. 11 and 14).
     """
     os.makedirs(out_dir, exist_ok=True)
     labels = labels or [f"case {r.case_index + 1}" for r in records]
     paths = []
-    for name, fn in (("time", None), ("spectrum", None), ("residual", None)):
-        del fn
+    for name in ("time", "spectrum", "residual"):
         fig, axes = subplots(len(records), 1, figsize=(8, 2.2 * len(records)), squeeze=False)
         for ax, rec, lab in zip(axes[:, 0], records, labels, strict=True):
             t = rec.time
@@ -35,8 +49,8 @@ def plot_records(records, healthy, out_dir, labels=None, fmax=5e3):
                 ax.set_ylabel("yp (µm)")
             elif name == "spectrum":
                 f, a = spectrum(rec.yp, rec.fs)
-                m = f <= fmax
-                ax.plot(f[m], a[m] * 1e6, lw=0.6)
+                m = (f > 0) & (f <= spectrum_limit(rec.fs, fmax))
+                ax.semilogy(f[m], np.maximum(a[m], 1e-30) * 1e6, lw=0.6)
                 ax.set_ylabel("|Yp| (µm)")
             else:
                 ax.plot(t, (rec.yp - healthy.yp) * 1e6, lw=0.5)

@@ -451,3 +451,26 @@ def test_spectrum_plot_reaches_the_structural_modes():
     assert spectrum_limit(200e3, 30e3) == 30e3
     with pytest.raises(ValueError, match="fmax"):
         spectrum_limit(50e3, 0.0)
+
+
+def test_every_option_of_every_command_explains_itself():
+    """Each option of each (sub)command has a help text, and each command shows its defaults (issue 14)."""
+    import argparse
+
+    from gearbench.cli import build_parser
+
+    missing, plain = [], []
+
+    def walk(parser, path):
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for name, sp in a.choices.items():
+                    if not sp._subparsers and sp.formatter_class is argparse.HelpFormatter:
+                        plain.append(f"{path} {name}")
+                    walk(sp, f"{path} {name}")
+            elif not isinstance(a, argparse._HelpAction) and not a.help:
+                missing.append(f"{path} {a.option_strings or a.dest}")
+
+    walk(build_parser(), "gearbench")
+    assert not missing, f"options without help: {missing}"
+    assert not plain, f"commands that do not show their defaults: {plain}"

@@ -101,37 +101,48 @@ def cmd_campbell(args) -> int:
 
 def register(subparsers) -> None:
     """Add the dynamics sub-commands to the ``gearbench`` command."""
+    import argparse
+
     from ..crack import SCENARIOS
+    from ..stiffness.mesh import DEFAULT_METHOD
     from .models import MODELS
-    p = subparsers.add_parser("simulate", help="simulate crack cases and write signals / plots")
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    p = subparsers.add_parser("simulate", help="simulate crack cases and write signals / plots", formatter_class=fmt,
+                              description="Simulate cases of the preset's case series with a lumped dynamic "
+                                          "model; print a summary, optionally save the signals and plot them.")
     p.add_argument("--preset", default="A", help="parameter set (A, B)")
-    p.add_argument("--scenario", default="depth_and_length", choices=SCENARIOS)
+    p.add_argument("--scenario", default="depth_and_length", choices=SCENARIOS, help="crack propagation scenario")
     p.add_argument("--cases", default="1,12,20",
                    help="case numbers ('1,12,20', '1-5,20' or 'all'; 1-based) of the preset's case series "
                         "(gearbench.crack.case_series: Paper II for A, the Paper IV grid for B)")
-    p.add_argument("--model", default="6dof", choices=MODELS)
+    p.add_argument("--model", default="6dof", choices=MODELS, help="dynamic model (degrees of freedom)")
     p.add_argument("--revs", type=float, default=4.0, help="pinion revolutions (first dropped)")
     p.add_argument("--fs", type=float, default=200e3, help="sampling rate (Hz)")
     p.add_argument("--snr", type=float, default=None, help="measurement noise SNR (dB)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--method", type=int, default=3, choices=(1, 2, 3))
+    p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
+    p.add_argument("--method", type=int, default=DEFAULT_METHOD, choices=(1, 2, 3),
+                   help="thickness-reduction method of the cracked tooth")
     p.add_argument("--out", default=None, help="write signals to this .npz")
     p.add_argument("--plot", default=None, metavar="DIR", help="write time/spectrum/residual PNGs")
     p.add_argument("--fmax", type=float, default=None,
                    help="upper frequency of the spectrum plot, Hz (None: 15 kHz, at most Nyquist)")
     p.set_defaults(func=cmd_simulate)
 
-    p = subparsers.add_parser("modal", help="eigenfrequencies and FRF at given mesh stiffnesses")
-    p.add_argument("--preset", default="A")
-    p.add_argument("--model", default="6dof", choices=MODELS)
+    p = subparsers.add_parser("modal", help="eigenfrequencies and FRF at given mesh stiffnesses", formatter_class=fmt,
+                              description="Eigenfrequencies and the receptance yp/Fy of a model at constant "
+                                          "mesh stiffnesses.")
+    p.add_argument("--preset", default="A", help="parameter set (A, B)")
+    p.add_argument("--model", default="6dof", choices=MODELS, help="dynamic model (degrees of freedom)")
     p.add_argument("--km", default="3.55e8,1.99e8", help="comma-separated Km values (N/m)")
     p.add_argument("--fmax", type=float, default=20e3, help="highest FRF frequency (Hz)")
     p.add_argument("--plot", default=None, help="write the FRF plot (PNG)")
     p.set_defaults(func=cmd_modal)
 
-    p = subparsers.add_parser("campbell", help="Campbell diagram of the 12-DOF model")
-    p.add_argument("--preset", default="B")
-    p.add_argument("--model", default="12dof", choices=MODELS)
+    p = subparsers.add_parser("campbell", help="Campbell diagram of the 12-DOF model", formatter_class=fmt,
+                              description="Eigenfrequencies against pinion speed (gyroscopic terms of the "
+                                          "12-DOF model).")
+    p.add_argument("--preset", default="B", help="parameter set (A, B)")
+    p.add_argument("--model", default="12dof", choices=MODELS, help="dynamic model (degrees of freedom)")
     p.add_argument("--speed-factor", type=float, default=10.0,
                    help="highest speed as a multiple of the preset speed")
     p.add_argument("--no-gyro", action="store_true", help="switch the gyroscopic terms off")

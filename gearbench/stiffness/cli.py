@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 
@@ -10,7 +11,7 @@ import numpy as np
 from .. import crack as C
 from .. import presets
 from ..plotting import save, subplots
-from .mesh import mesh_stiffness
+from .mesh import DEFAULT_METHOD, mesh_stiffness
 from .tooth import ToothBeam
 
 
@@ -126,18 +127,23 @@ def _cmd_method3(args) -> int:
 
 def register(sub) -> None:
     """Add the ``stiffness`` and ``method3`` commands to the subparsers ``sub``."""
-    p = sub.add_parser("stiffness", help="time-varying mesh stiffness of a case series")
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    p = sub.add_parser("stiffness", help="time-varying mesh stiffness of a case series", formatter_class=fmt,
+                       description="Km over one pinion revolution for cases of the preset's case series "
+                                   "(gearbench.crack.case_series), by the potential energy method.")
     p.add_argument("--preset", default="A", help="gear set: A or B")
     p.add_argument("--scenario", default="depth_and_length", help=f"one of {', '.join(C.SCENARIOS)}")
     p.add_argument("--cases", default="1,10,20", help="1-based case numbers, e.g. 1,10,20 or 1-20 or all")
-    p.add_argument("--method", type=int, default=3, help="thickness-reduction method 1, 2, 3 (3: FEM-calibrated)")
-    p.add_argument("--points-per-mesh", type=int, default=100)
-    p.add_argument("--slices", type=int, default=20)
+    p.add_argument("--method", type=int, default=DEFAULT_METHOD,
+                   help="thickness-reduction method 1, 2, 3 (3: limiting curve calibrated on the FEM)")
+    p.add_argument("--points-per-mesh", type=int, default=100, help="Km grid points per mesh cycle")
+    p.add_argument("--slices", type=int, default=20, help="face-width slices of a crack profile")
     p.add_argument("--plot", help="PNG path for Km against pinion angle")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_stiffness)
-    q = sub.add_parser("method3", help="figure of the thickness-reduction methods (Paper III)")
-    q.add_argument("--preset", default="A")
+    q = sub.add_parser("method3", help="figure of the thickness-reduction methods (Paper III)", formatter_class=fmt,
+                       description="The tooth's remaining thickness under methods 1-3 at a few crack depths.")
+    q.add_argument("--preset", default="A", help="gear set: A or B")
     q.add_argument("--depths", default="0.6,1.18,1.8", help="crack depths in mm")
-    q.add_argument("--plot", default="docs/method3.png")
+    q.add_argument("--plot", default="results/method3.png", help="PNG path of the figure")
     q.set_defaults(func=_cmd_method3)

@@ -128,7 +128,7 @@ def _rhs_source(model: str) -> str:
         return " + ".join(terms) if terms else "0.0"
 
     lines = [
-        "@nb.njit(**_OPTS)",
+        '@nb.njit(inline="always", **_OPTS)',
         f"def _rhs_{name}(y, dy, p, km, f0, f1, f2):",
         f'    """Model "{model}" (generated): dy = f(y) for y = [q, q̇]."""',
         f"    # q = {', '.join(dofs)}",
@@ -227,7 +227,9 @@ def source() -> str:
     for m in MODELS:
         ident = _ident(m)
         parts.append("\n" + _rhs_source(m) + "\n")
-        parts.append(TEMPLATE.replace("__M__", ident).replace("__RHS__", f"_rhs_{ident}").replace("__NAME__", m))
+        parts.append(TEMPLATE.replace("__M__", ident).replace("__RHS__", f"_rhs_{ident}").replace("__NAME__", m)
+                     .replace("__N__", str(len(DOFS[m])))
+                     .replace("__NP__", str(3 + len(layout(m)))))
     parts.append("\n\n#: model -> (integrate_case, integrate_batch)\nKERNELS = {\n")
     for m in MODELS:
         parts.append(f"    {m!r}: (integrate_case_{_ident(m)}, integrate_batch_{_ident(m)}),\n")

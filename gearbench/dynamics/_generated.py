@@ -47,7 +47,7 @@ MODELS = ('6dof', '8dof', '8to6dof', '12dof')
 N_COEFFICIENTS = (27, 47, 41, 75)
 
 
-@nb.njit(**_OPTS)
+@nb.njit(inline="always", **_OPTS)
 def _rhs_m6dof(y, dy, p, km, f0, f1, f2):
     """Model "6dof" (generated): dy = f(y) for y = [q, q̇]."""
     # q = xp, yp, thp, xg, yg, thg
@@ -86,7 +86,9 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     Writes q[store_idx] of samples k >= n_skip into ``out[k - n_skip]``.  Returns 0, or k + 1 for
     the first output sample k whose state is non-finite or exceeds ``bound`` (then stops).
     """
-    n = bound.shape[0]
+    # the number of DOFs is a compile-time constant of each model: the loops over the state have a
+    # fixed trip count, which LLVM unrolls (the same operations in the same order)
+    n = 6
     m = 2 * n
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
@@ -100,7 +102,8 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     k6 = np.empty(m)
     k7 = np.empty(m)
     tmp = np.empty(m)
-    row = np.empty(4)
+    # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
+    row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
     ymin = y0.copy()
     ymax = y0.copy()
@@ -115,11 +118,12 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
         seg += 1
     phi0 = breakpoints[seg] + rev * two_pi
     phi1 = breakpoints[seg + 1] + rev * two_pi
+    t1 = phi1 / omega          # the time of phi1 with fb = 0
     scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
     c0 = cell0s[seg]
     nc = n_cells[seg]
     t = 0.0
-    lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+    row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
     _rhs_m6dof(y, k1, p, row[0], row[1], row[2], row[3])
     for k in range(n_total):
         if k > 0:
@@ -132,7 +136,7 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -141,49 +145,70 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 it = 0
                 while hs > 0.0:
                     # ---- one step of size hs from (t, y, k1) into yn, k7 = f(t + hs, yn) ----
+                    # With fb = 0 the rows of the stages depend on t and hs only: they are all looked
+                    # up first, off the chain of the state (the term fb·θp, ±0, does not change the
+                    # cell nor r, so the rows are the same bits); with fb ≠ 0 each stage looks up its
+                    # own at its state.
                     if method == 0:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k2[i]
                         if fb != 0.0:
-                            lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k3, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * k3[i]
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k4, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                     else:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0) * scale)
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0) * scale)
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0) * scale)
+                            row5 = lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + hs * A21 * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A31 * k1[i] + A32 * k2[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k3, p, row3[0], row3[1], row3[2], row3[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k4, p, row4[0], row4[1], row4[2], row4[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-                        lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k5, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row5 = lookup(coef, c0, nc,
+                                          (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k5, p, row5[0], row5[1], row5[2], row5[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i]
                                                   + A65 * k5[i])
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m6dof(tmp, k6, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m6dof(tmp, k6, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
                     if fb != 0.0:      # the row at t + hs depends on the state
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale, row)
-                    _rhs_m6dof(yn, k7, p, row[0], row[1], row[2], row[3])
+                        row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale)
+                    _rhs_m6dof(yn, k7, p, row6[0], row6[1], row6[2], row6[3])
                     # ---- end of the step ----
                     if fb == 0.0:
                         break
@@ -217,10 +242,11 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                     rev += 1
                 phi0 = breakpoints[seg] + rev * two_pi
                 phi1 = breakpoints[seg + 1] + rev * two_pi
+                t1 = phi1 / omega
                 scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
                 c0 = cell0s[seg]
                 nc = n_cells[seg]
-                lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+                row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
                 _rhs_m6dof(y, k1, p, row[0], row[1], row[2], row[3])
         for i in range(n):
             if not (abs(y[i]) <= bound[i]):      # catches NaN too
@@ -265,7 +291,7 @@ def integrate_batch_m6dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ith
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
                                          out[c])
 
-@nb.njit(**_OPTS)
+@nb.njit(inline="always", **_OPTS)
 def _rhs_m8dof(y, dy, p, km, f0, f1, f2):
     """Model "8dof" (generated): dy = f(y) for y = [q, q̇]."""
     # q = xp, yp, thp, xg, yg, thg, thm, thb
@@ -308,7 +334,9 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     Writes q[store_idx] of samples k >= n_skip into ``out[k - n_skip]``.  Returns 0, or k + 1 for
     the first output sample k whose state is non-finite or exceeds ``bound`` (then stops).
     """
-    n = bound.shape[0]
+    # the number of DOFs is a compile-time constant of each model: the loops over the state have a
+    # fixed trip count, which LLVM unrolls (the same operations in the same order)
+    n = 8
     m = 2 * n
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
@@ -322,7 +350,8 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     k6 = np.empty(m)
     k7 = np.empty(m)
     tmp = np.empty(m)
-    row = np.empty(4)
+    # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
+    row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
     ymin = y0.copy()
     ymax = y0.copy()
@@ -337,11 +366,12 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
         seg += 1
     phi0 = breakpoints[seg] + rev * two_pi
     phi1 = breakpoints[seg + 1] + rev * two_pi
+    t1 = phi1 / omega          # the time of phi1 with fb = 0
     scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
     c0 = cell0s[seg]
     nc = n_cells[seg]
     t = 0.0
-    lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+    row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
     _rhs_m8dof(y, k1, p, row[0], row[1], row[2], row[3])
     for k in range(n_total):
         if k > 0:
@@ -354,7 +384,7 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -363,49 +393,70 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 it = 0
                 while hs > 0.0:
                     # ---- one step of size hs from (t, y, k1) into yn, k7 = f(t + hs, yn) ----
+                    # With fb = 0 the rows of the stages depend on t and hs only: they are all looked
+                    # up first, off the chain of the state (the term fb·θp, ±0, does not change the
+                    # cell nor r, so the rows are the same bits); with fb ≠ 0 each stage looks up its
+                    # own at its state.
                     if method == 0:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k2[i]
                         if fb != 0.0:
-                            lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k3, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * k3[i]
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k4, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                     else:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0) * scale)
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0) * scale)
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0) * scale)
+                            row5 = lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + hs * A21 * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A31 * k1[i] + A32 * k2[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k3, p, row3[0], row3[1], row3[2], row3[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k4, p, row4[0], row4[1], row4[2], row4[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-                        lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k5, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row5 = lookup(coef, c0, nc,
+                                          (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k5, p, row5[0], row5[1], row5[2], row5[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i]
                                                   + A65 * k5[i])
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8dof(tmp, k6, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8dof(tmp, k6, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
                     if fb != 0.0:      # the row at t + hs depends on the state
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale, row)
-                    _rhs_m8dof(yn, k7, p, row[0], row[1], row[2], row[3])
+                        row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale)
+                    _rhs_m8dof(yn, k7, p, row6[0], row6[1], row6[2], row6[3])
                     # ---- end of the step ----
                     if fb == 0.0:
                         break
@@ -439,10 +490,11 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                     rev += 1
                 phi0 = breakpoints[seg] + rev * two_pi
                 phi1 = breakpoints[seg + 1] + rev * two_pi
+                t1 = phi1 / omega
                 scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
                 c0 = cell0s[seg]
                 nc = n_cells[seg]
-                lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+                row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
                 _rhs_m8dof(y, k1, p, row[0], row[1], row[2], row[3])
         for i in range(n):
             if not (abs(y[i]) <= bound[i]):      # catches NaN too
@@ -487,7 +539,7 @@ def integrate_batch_m8dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb, ith
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
                                          out[c])
 
-@nb.njit(**_OPTS)
+@nb.njit(inline="always", **_OPTS)
 def _rhs_m8_to_6dof(y, dy, p, km, f0, f1, f2):
     """Model "8to6dof" (generated): dy = f(y) for y = [q, q̇]."""
     # q = yp, thp, yg, thg, thm, thb
@@ -525,7 +577,9 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
     Writes q[store_idx] of samples k >= n_skip into ``out[k - n_skip]``.  Returns 0, or k + 1 for
     the first output sample k whose state is non-finite or exceeds ``bound`` (then stops).
     """
-    n = bound.shape[0]
+    # the number of DOFs is a compile-time constant of each model: the loops over the state have a
+    # fixed trip count, which LLVM unrolls (the same operations in the same order)
+    n = 6
     m = 2 * n
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
@@ -539,7 +593,8 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
     k6 = np.empty(m)
     k7 = np.empty(m)
     tmp = np.empty(m)
-    row = np.empty(4)
+    # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
+    row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
     ymin = y0.copy()
     ymax = y0.copy()
@@ -554,11 +609,12 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
         seg += 1
     phi0 = breakpoints[seg] + rev * two_pi
     phi1 = breakpoints[seg + 1] + rev * two_pi
+    t1 = phi1 / omega          # the time of phi1 with fb = 0
     scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
     c0 = cell0s[seg]
     nc = n_cells[seg]
     t = 0.0
-    lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+    row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
     _rhs_m8_to_6dof(y, k1, p, row[0], row[1], row[2], row[3])
     for k in range(n_total):
         if k > 0:
@@ -571,7 +627,7 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -580,49 +636,70 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
                 it = 0
                 while hs > 0.0:
                     # ---- one step of size hs from (t, y, k1) into yn, k7 = f(t + hs, yn) ----
+                    # With fb = 0 the rows of the stages depend on t and hs only: they are all looked
+                    # up first, off the chain of the state (the term fb·θp, ±0, does not change the
+                    # cell nor r, so the rows are the same bits); with fb ≠ 0 each stage looks up its
+                    # own at its state.
                     if method == 0:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k2[i]
                         if fb != 0.0:
-                            lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k3, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * k3[i]
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k4, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                     else:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0) * scale)
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0) * scale)
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0) * scale)
+                            row5 = lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + hs * A21 * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A31 * k1[i] + A32 * k2[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k3, p, row3[0], row3[1], row3[2], row3[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k4, p, row4[0], row4[1], row4[2], row4[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-                        lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k5, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row5 = lookup(coef, c0, nc,
+                                          (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k5, p, row5[0], row5[1], row5[2], row5[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i]
                                                   + A65 * k5[i])
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m8_to_6dof(tmp, k6, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m8_to_6dof(tmp, k6, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
                     if fb != 0.0:      # the row at t + hs depends on the state
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale, row)
-                    _rhs_m8_to_6dof(yn, k7, p, row[0], row[1], row[2], row[3])
+                        row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale)
+                    _rhs_m8_to_6dof(yn, k7, p, row6[0], row6[1], row6[2], row6[3])
                     # ---- end of the step ----
                     if fb == 0.0:
                         break
@@ -656,10 +733,11 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
                     rev += 1
                 phi0 = breakpoints[seg] + rev * two_pi
                 phi1 = breakpoints[seg + 1] + rev * two_pi
+                t1 = phi1 / omega
                 scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
                 c0 = cell0s[seg]
                 nc = n_cells[seg]
-                lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+                row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
                 _rhs_m8_to_6dof(y, k1, p, row[0], row[1], row[2], row[3])
         for i in range(n):
             if not (abs(y[i]) <= bound[i]):      # catches NaN too
@@ -704,7 +782,7 @@ def integrate_batch_m8_to_6dof(p, coefs, breakpoints, n_cells, cell0s, omega, fb
                                          y0s[c], dt, n_sub, n_total, n_skip, store_idx, bounds[c], spr, ptol,
                                          out[c])
 
-@nb.njit(**_OPTS)
+@nb.njit(inline="always", **_OPTS)
 def _rhs_m12dof(y, dy, p, km, f0, f1, f2):
     """Model "12dof" (generated): dy = f(y) for y = [q, q̇]."""
     # q = xp, yp, thp, xg, yg, thg, thm, thb, phip, psip, phig, psig
@@ -755,7 +833,9 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
     Writes q[store_idx] of samples k >= n_skip into ``out[k - n_skip]``.  Returns 0, or k + 1 for
     the first output sample k whose state is non-finite or exceeds ``bound`` (then stops).
     """
-    n = bound.shape[0]
+    # the number of DOFs is a compile-time constant of each model: the loops over the state have a
+    # fixed trip count, which LLVM unrolls (the same operations in the same order)
+    n = 12
     m = 2 * n
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
@@ -769,7 +849,8 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
     k6 = np.empty(m)
     k7 = np.empty(m)
     tmp = np.empty(m)
-    row = np.empty(4)
+    # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
+    row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
     ymin = y0.copy()
     ymax = y0.copy()
@@ -784,11 +865,12 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
         seg += 1
     phi0 = breakpoints[seg] + rev * two_pi
     phi1 = breakpoints[seg + 1] + rev * two_pi
+    t1 = phi1 / omega          # the time of phi1 with fb = 0
     scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
     c0 = cell0s[seg]
     nc = n_cells[seg]
     t = 0.0
-    lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+    row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
     _rhs_m12dof(y, k1, p, row[0], row[1], row[2], row[3])
     for k in range(n_total):
         if k > 0:
@@ -801,7 +883,7 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -810,49 +892,70 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
                 it = 0
                 while hs > 0.0:
                     # ---- one step of size hs from (t, y, k1) into yn, k7 = f(t + hs, yn) ----
+                    # With fb = 0 the rows of the stages depend on t and hs only: they are all looked
+                    # up first, off the chain of the state (the term fb·θp, ±0, does not change the
+                    # cell nor r, so the rows are the same bits); with fb ≠ 0 each stage looks up its
+                    # own at its state.
                     if method == 0:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k2[i]
                         if fb != 0.0:
-                            lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k3, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * k3[i]
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k4, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                     else:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0) * scale)
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0) * scale)
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0) * scale)
+                            row5 = lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + hs * A21 * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A31 * k1[i] + A32 * k2[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k3, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k3, p, row3[0], row3[1], row3[2], row3[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k4, p, row4[0], row4[1], row4[2], row4[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-                        lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k5, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row5 = lookup(coef, c0, nc,
+                                          (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k5, p, row5[0], row5[1], row5[2], row5[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i]
                                                   + A65 * k5[i])
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        _rhs_m12dof(tmp, k6, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        _rhs_m12dof(tmp, k6, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
                     if fb != 0.0:      # the row at t + hs depends on the state
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale, row)
-                    _rhs_m12dof(yn, k7, p, row[0], row[1], row[2], row[3])
+                        row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale)
+                    _rhs_m12dof(yn, k7, p, row6[0], row6[1], row6[2], row6[3])
                     # ---- end of the step ----
                     if fb == 0.0:
                         break
@@ -886,10 +989,11 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
                     rev += 1
                 phi0 = breakpoints[seg] + rev * two_pi
                 phi1 = breakpoints[seg + 1] + rev * two_pi
+                t1 = phi1 / omega
                 scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
                 c0 = cell0s[seg]
                 nc = n_cells[seg]
-                lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+                row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
                 _rhs_m12dof(y, k1, p, row[0], row[1], row[2], row[3])
         for i in range(n):
             if not (abs(y[i]) <= bound[i]):      # catches NaN too

@@ -57,9 +57,12 @@ A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 
 B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 
 
-@nb.njit(**_OPTS)
-def lookup(coef, cell0, ncell, x, row):
-    """Km, f0, f1, f2 into ``row`` at local coordinate x (cells) of the segment starting at cell ``cell0``."""
+@nb.njit(inline="always", **_OPTS)
+def lookup(coef, cell0, ncell, x):
+    """(Km, f0, f1, f2) at local coordinate x (cells) of the segment starting at cell ``cell0``.
+
+    Returned as a tuple (inlined: they stay in registers), each column by Horner's rule.
+    """
     i = math.floor(x) if x == x else 0
     if i < 0:
         i = 0
@@ -67,12 +70,18 @@ def lookup(coef, cell0, ncell, x, row):
         i = ncell - 1
     r = x - i - 0.5
     k = cell0 + i
-    for c in range(4):
-        row[c] = ((((coef[k, 5, c] * r + coef[k, 4, c]) * r + coef[k, 3, c]) * r + coef[k, 2, c]) * r
-                  + coef[k, 1, c]) * r + coef[k, 0, c]
+    return (((((coef[k, 5, 0] * r + coef[k, 4, 0]) * r + coef[k, 3, 0]) * r + coef[k, 2, 0]) * r
+             + coef[k, 1, 0]) * r + coef[k, 0, 0],
+            ((((coef[k, 5, 1] * r + coef[k, 4, 1]) * r + coef[k, 3, 1]) * r + coef[k, 2, 1]) * r
+             + coef[k, 1, 1]) * r + coef[k, 0, 1],
+            ((((coef[k, 5, 2] * r + coef[k, 4, 2]) * r + coef[k, 3, 2]) * r + coef[k, 2, 2]) * r
+             + coef[k, 1, 2]) * r + coef[k, 0, 2],
+            ((((coef[k, 5, 3] * r + coef[k, 4, 3]) * r + coef[k, 3, 3]) * r + coef[k, 2, 3]) * r
+             + coef[k, 1, 3]) * r + coef[k, 0, 3])
 
 
-#: the integrator; ``__M__`` is replaced by the model's identifier, ``__RHS__`` by its right-hand side
+#: the integrator; ``__M__`` is replaced by the model's identifier, ``__RHS__`` by its right-hand side,
+#: ``__N__`` by its number of DOFs
 TEMPLATE = '''
 @nb.njit(**_OPTS)
 def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
@@ -85,7 +94,9 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     Writes q[store_idx] of samples k >= n_skip into ``out[k - n_skip]``.  Returns 0, or k + 1 for
     the first output sample k whose state is non-finite or exceeds ``bound`` (then stops).
     """
-    n = bound.shape[0]
+    # the number of DOFs is a compile-time constant of each model: the loops over the state have a
+    # fixed trip count, which LLVM unrolls (the same operations in the same order)
+    n = __N__
     m = 2 * n
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
@@ -99,7 +110,8 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     k6 = np.empty(m)
     k7 = np.empty(m)
     tmp = np.empty(m)
-    row = np.empty(4)
+    # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
+    row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
     ymin = y0.copy()
     ymax = y0.copy()
@@ -114,11 +126,12 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
         seg += 1
     phi0 = breakpoints[seg] + rev * two_pi
     phi1 = breakpoints[seg + 1] + rev * two_pi
+    t1 = phi1 / omega          # the time of phi1 with fb = 0
     scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
     c0 = cell0s[seg]
     nc = n_cells[seg]
     t = 0.0
-    lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+    row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
     __RHS__(y, k1, p, row[0], row[1], row[2], row[3])
     for k in range(n_total):
         if k > 0:
@@ -131,7 +144,7 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 if nst < 1:
                     nst = 1
                 h = rem / nst
-                t_ev = phi1 / omega if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
+                t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
                 if land and hs <= 1e-12 * h_nom:
@@ -140,49 +153,70 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 it = 0
                 while hs > 0.0:
                     # ---- one step of size hs from (t, y, k1) into yn, k7 = f(t + hs, yn) ----
+                    # With fb = 0 the rows of the stages depend on t and hs only: they are all looked
+                    # up first, off the chain of the state (the term fb·θp, ±0, does not change the
+                    # cell nor r, so the rows are the same bits); with fb ≠ 0 each stage looks up its
+                    # own at its state.
                     if method == 0:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + 0.5 * hs * k2[i]
                         if fb != 0.0:
-                            lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k3, p, row[0], row[1], row[2], row[3])
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.5 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k3, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * k3[i]
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k4, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
                     else:
+                        if fb == 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0) * scale)
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0) * scale)
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0) * scale)
+                            row5 = lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0) * scale)
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0) * scale)
                         for i in range(m):
                             tmp[i] = y[i] + hs * A21 * k1[i]
-                        lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k2, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row2 = lookup(coef, c0, nc, (omega * (t + 0.2 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k2, p, row2[0], row2[1], row2[2], row2[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A31 * k1[i] + A32 * k2[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k3, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row3 = lookup(coef, c0, nc, (omega * (t + 0.3 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k3, p, row3[0], row3[1], row3[2], row3[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])
-                        lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k4, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row4 = lookup(coef, c0, nc, (omega * (t + 0.8 * hs) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k4, p, row4[0], row4[1], row4[2], row4[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])
-                        lookup(coef, c0, nc, (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k5, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row5 = lookup(coef, c0, nc,
+                                          (omega * (t + hs * (8.0 / 9.0)) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k5, p, row5[0], row5[1], row5[2], row5[3])
                         for i in range(m):
                             tmp[i] = y[i] + hs * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i]
                                                   + A65 * k5[i])
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale, row)
-                        __RHS__(tmp, k6, p, row[0], row[1], row[2], row[3])
+                        if fb != 0.0:
+                            row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * tmp[ithp]) * scale)
+                        __RHS__(tmp, k6, p, row6[0], row6[1], row6[2], row6[3])
                         for i in range(m):
                             yn[i] = y[i] + hs * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i])
                     if fb != 0.0:      # the row at t + hs depends on the state
-                        lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale, row)
-                    __RHS__(yn, k7, p, row[0], row[1], row[2], row[3])
+                        row6 = lookup(coef, c0, nc, (omega * (t + hs) - phi0 + fb * yn[ithp]) * scale)
+                    __RHS__(yn, k7, p, row6[0], row6[1], row6[2], row6[3])
                     # ---- end of the step ----
                     if fb == 0.0:
                         break
@@ -216,10 +250,11 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                     rev += 1
                 phi0 = breakpoints[seg] + rev * two_pi
                 phi1 = breakpoints[seg + 1] + rev * two_pi
+                t1 = phi1 / omega
                 scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
                 c0 = cell0s[seg]
                 nc = n_cells[seg]
-                lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale, row)
+                row = lookup(coef, c0, nc, (omega * t - phi0 + fb * y[ithp]) * scale)
                 __RHS__(y, k1, p, row[0], row[1], row[2], row[3])
         for i in range(n):
             if not (abs(y[i]) <= bound[i]):      # catches NaN too

@@ -76,7 +76,7 @@ def _rhs_m6dof(y, dy, p, km, f0, f1, f2):
 
 
 @nb.njit(**_OPTS)
-def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
+def integrate_case_m6dof(params, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
                          n_total, n_skip, store_idx, bound, spr, ptol, out):
     """Event-aligned fixed-step Runge–Kutta integration of one case of model 6dof.
 
@@ -90,18 +90,28 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     # fixed trip count, which LLVM unrolls (the same operations in the same order)
     n = 6
     m = 2 * n
+    if bound.shape[0] != n or y0.shape[0] != m or params.shape[0] != 27:
+        raise ValueError("integrate_case_m6dof: the arrays do not have the sizes of model 6dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
-    y = y0.copy()
-    yn = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    k5 = np.empty(m)
-    k6 = np.empty(m)
-    k7 = np.empty(m)
-    tmp = np.empty(m)
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
+    work = np.empty(10 * m + 27)
+    y = work[0:m]
+    yn = work[m:2 * m]
+    k1 = work[2 * m:3 * m]
+    k2 = work[3 * m:4 * m]
+    k3 = work[4 * m:5 * m]
+    k4 = work[5 * m:6 * m]
+    k5 = work[6 * m:7 * m]
+    k6 = work[7 * m:8 * m]
+    k7 = work[8 * m:9 * m]
+    tmp = work[9 * m:10 * m]
+    p = work[10 * m:]
+    for i in range(27):
+        p[i] = params[i]
+    for i in range(m):
+        y[i] = y0[i]
     # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
     row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
@@ -135,7 +145,7 @@ def integrate_case_m6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
-                h = rem / nst
+                h = rem if nst == 1 else rem / nst     # (rem / 1 is rem exactly)
                 t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
@@ -324,7 +334,7 @@ def _rhs_m8dof(y, dy, p, km, f0, f1, f2):
 
 
 @nb.njit(**_OPTS)
-def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
+def integrate_case_m8dof(params, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
                          n_total, n_skip, store_idx, bound, spr, ptol, out):
     """Event-aligned fixed-step Runge–Kutta integration of one case of model 8dof.
 
@@ -338,18 +348,28 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     # fixed trip count, which LLVM unrolls (the same operations in the same order)
     n = 8
     m = 2 * n
+    if bound.shape[0] != n or y0.shape[0] != m or params.shape[0] != 47:
+        raise ValueError("integrate_case_m8dof: the arrays do not have the sizes of model 8dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
-    y = y0.copy()
-    yn = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    k5 = np.empty(m)
-    k6 = np.empty(m)
-    k7 = np.empty(m)
-    tmp = np.empty(m)
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
+    work = np.empty(10 * m + 47)
+    y = work[0:m]
+    yn = work[m:2 * m]
+    k1 = work[2 * m:3 * m]
+    k2 = work[3 * m:4 * m]
+    k3 = work[4 * m:5 * m]
+    k4 = work[5 * m:6 * m]
+    k5 = work[6 * m:7 * m]
+    k6 = work[7 * m:8 * m]
+    k7 = work[8 * m:9 * m]
+    tmp = work[9 * m:10 * m]
+    p = work[10 * m:]
+    for i in range(47):
+        p[i] = params[i]
+    for i in range(m):
+        y[i] = y0[i]
     # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
     row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
@@ -383,7 +403,7 @@ def integrate_case_m8dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
-                h = rem / nst
+                h = rem if nst == 1 else rem / nst     # (rem / 1 is rem exactly)
                 t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
@@ -567,7 +587,7 @@ def _rhs_m8_to_6dof(y, dy, p, km, f0, f1, f2):
 
 
 @nb.njit(**_OPTS)
-def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
+def integrate_case_m8_to_6dof(params, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
                          n_total, n_skip, store_idx, bound, spr, ptol, out):
     """Event-aligned fixed-step Runge–Kutta integration of one case of model 8to6dof.
 
@@ -581,18 +601,28 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
     # fixed trip count, which LLVM unrolls (the same operations in the same order)
     n = 6
     m = 2 * n
+    if bound.shape[0] != n or y0.shape[0] != m or params.shape[0] != 41:
+        raise ValueError("integrate_case_m8_to_6dof: the arrays do not have the sizes of model 8to6dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
-    y = y0.copy()
-    yn = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    k5 = np.empty(m)
-    k6 = np.empty(m)
-    k7 = np.empty(m)
-    tmp = np.empty(m)
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
+    work = np.empty(10 * m + 41)
+    y = work[0:m]
+    yn = work[m:2 * m]
+    k1 = work[2 * m:3 * m]
+    k2 = work[3 * m:4 * m]
+    k3 = work[4 * m:5 * m]
+    k4 = work[5 * m:6 * m]
+    k5 = work[6 * m:7 * m]
+    k6 = work[7 * m:8 * m]
+    k7 = work[8 * m:9 * m]
+    tmp = work[9 * m:10 * m]
+    p = work[10 * m:]
+    for i in range(41):
+        p[i] = params[i]
+    for i in range(m):
+        y[i] = y0[i]
     # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
     row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
@@ -626,7 +656,7 @@ def integrate_case_m8_to_6dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, 
                 nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
-                h = rem / nst
+                h = rem if nst == 1 else rem / nst     # (rem / 1 is rem exactly)
                 t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h
@@ -823,7 +853,7 @@ def _rhs_m12dof(y, dy, p, km, f0, f1, f2):
 
 
 @nb.njit(**_OPTS)
-def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
+def integrate_case_m12dof(params, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
                          n_total, n_skip, store_idx, bound, spr, ptol, out):
     """Event-aligned fixed-step Runge–Kutta integration of one case of model 12dof.
 
@@ -837,18 +867,28 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
     # fixed trip count, which LLVM unrolls (the same operations in the same order)
     n = 12
     m = 2 * n
+    if bound.shape[0] != n or y0.shape[0] != m or params.shape[0] != 75:
+        raise ValueError("integrate_case_m12dof: the arrays do not have the sizes of model 12dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
-    y = y0.copy()
-    yn = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    k5 = np.empty(m)
-    k6 = np.empty(m)
-    k7 = np.empty(m)
-    tmp = np.empty(m)
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
+    work = np.empty(10 * m + 75)
+    y = work[0:m]
+    yn = work[m:2 * m]
+    k1 = work[2 * m:3 * m]
+    k2 = work[3 * m:4 * m]
+    k3 = work[4 * m:5 * m]
+    k4 = work[5 * m:6 * m]
+    k5 = work[6 * m:7 * m]
+    k6 = work[7 * m:8 * m]
+    k7 = work[8 * m:9 * m]
+    tmp = work[9 * m:10 * m]
+    p = work[10 * m:]
+    for i in range(75):
+        p[i] = params[i]
+    for i in range(m):
+        y[i] = y0[i]
     # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
     row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
@@ -882,7 +922,7 @@ def integrate_case_m12dof(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp
                 nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
-                h = rem / nst
+                h = rem if nst == 1 else rem / nst     # (rem / 1 is rem exactly)
                 t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h

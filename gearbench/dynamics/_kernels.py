@@ -81,10 +81,10 @@ def lookup(coef, cell0, ncell, x):
 
 
 #: the integrator; ``__M__`` is replaced by the model's identifier, ``__RHS__`` by its right-hand side,
-#: ``__N__`` by its number of DOFs
+#: ``__N__`` by its number of DOFs, ``__NP__`` by the length of its coefficient vector
 TEMPLATE = '''
 @nb.njit(**_OPTS)
-def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
+def integrate_case___M__(params, coef, breakpoints, n_cells, cell0s, omega, fb, ithp, method, y0, dt, n_sub,
                          n_total, n_skip, store_idx, bound, spr, ptol, out):
     """Event-aligned fixed-step Runge–Kutta integration of one case of model __NAME__.
 
@@ -98,18 +98,28 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
     # fixed trip count, which LLVM unrolls (the same operations in the same order)
     n = __N__
     m = 2 * n
+    if bound.shape[0] != n or y0.shape[0] != m or params.shape[0] != __NP__:
+        raise ValueError("integrate_case___M__: the arrays do not have the sizes of model __NAME__")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
-    y = y0.copy()
-    yn = np.empty(m)
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    k5 = np.empty(m)
-    k6 = np.empty(m)
-    k7 = np.empty(m)
-    tmp = np.empty(m)
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
+    work = np.empty(10 * m + __NP__)
+    y = work[0:m]
+    yn = work[m:2 * m]
+    k1 = work[2 * m:3 * m]
+    k2 = work[3 * m:4 * m]
+    k3 = work[4 * m:5 * m]
+    k4 = work[5 * m:6 * m]
+    k5 = work[6 * m:7 * m]
+    k6 = work[7 * m:8 * m]
+    k7 = work[8 * m:9 * m]
+    tmp = work[9 * m:10 * m]
+    p = work[10 * m:]
+    for i in range(__NP__):
+        p[i] = params[i]
+    for i in range(m):
+        y[i] = y0[i]
     # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
     row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
@@ -143,7 +153,7 @@ def integrate_case___M__(p, coef, breakpoints, n_cells, cell0s, omega, fb, ithp,
                 nst = math.ceil(rem / h_nom - 1e-9)
                 if nst < 1:
                     nst = 1
-                h = rem / nst
+                h = rem if nst == 1 else rem / nst     # (rem / 1 is rem exactly)
                 t_ev = t1 if fb == 0.0 else t + (phi1 - omega * t - y[ithp]) / (omega + y[n + ithp])
                 land = t_ev < t + h * (1.0 + 1e-12)
                 hs = t_ev - t if land else h

@@ -34,7 +34,8 @@ loads repeat every pinion revolution) and the remaining samples are copies of th
 
 Why a template: a call between numba functions that passes arrays costs about 100 ns (it is not
 inlined once the callee is large), which is more than the whole straight-line right-hand side; the
-per-model kernels call only the small ``_lookup`` and ``_rhs_<model>``, which LLVM inlines.
+per-model kernels call only ``lookup`` and ``_rhs_<model>``, which numba inlines (``inline="always"``:
+left to LLVM they stayed real calls that unpacked every array argument).
 """
 
 from __future__ import annotations

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 import pytest
 
 import gearbench as gb
@@ -111,3 +112,28 @@ def test_fs_inf_in_a_dataset_toml_names_the_key(tmp_path):
 def test_dataset_spec_bounds(kw, name):
     with pytest.raises(ValueError, match=name):
         DatasetSpec(**{**SPEC, **kw})
+
+
+def test_an_over_damped_mode_raises_the_automatic_substeps_instead_of_diverging(caplog):
+    """8-DOF set A at 50 kHz: the undamped bound (13.8 kHz) gives 2 substeps, outside DP5's stability region
+    for the over-damped 32 kHz mode, which diverged; the run is redone at the damped system's bound and equals
+    an explicit run at those substeps bit for bit.  The 6-DOF bound is unchanged (no over-damped mode)."""
+    import logging
+
+    import gearbench as gb
+    from gearbench.dynamics.simulate import auto_substeps, prepare, stable_substeps
+
+    sys_a = gb.presets.get("A")
+    st = gb.SimulationSettings(model="8dof", revolutions=1.3, fs=50000.0)
+    prob = prepare(sys_a, [None], st)
+    assert auto_substeps(prob) < stable_substeps(prob)
+    with caplog.at_level(logging.WARNING, logger="gearbench.dynamics.simulate"):
+        rec = gb.simulate(sys_a, [None], st)[0]
+    assert "over-damped" in caplog.text
+    n = rec.provenance["substeps"]
+    assert n >= stable_substeps(prob)
+    again = gb.simulate(sys_a, [None], gb.SimulationSettings(model="8dof", revolutions=1.3, fs=50000.0,
+                                                             substeps=n))[0]
+    np.testing.assert_array_equal(rec.yp, again.yp)
+    six = prepare(sys_a, [None], gb.SimulationSettings(model="6dof", revolutions=1.3, fs=50000.0))
+    assert auto_substeps(six) == stable_substeps(six)

@@ -55,7 +55,7 @@ from ..crack import Crack
 from ..presets import GearSystem
 from ..stiffness import MeshGrid, MeshStiffness, mesh_stiffness
 from . import _codegen, _generated, _kernels
-from .modal import highest_frequency
+from .modal import highest_frequency, modes
 from .models import Model, assemble, friction_tables
 from .records import Record
 from .settings import SIMULATOR_VERSION, SNR_DB_RANGE, SimulationSettings
@@ -92,6 +92,8 @@ class Problem:
     y0s : (n_cases, 2n) initial [q, q̇];  bounds : (n_cases, n) divergence bounds
     params : packed coefficients of the generated right-hand side (``_codegen.pack``)
     fmax : highest undamped eigenfrequency at the largest Km (Hz)
+    frate : largest |λ|/2π of the damped first-order system at the largest Km (Hz): above ``fmax`` when a
+        mode is over-damped (a stiff, heavily damped bearing), where the step is bounded by stability
     samples_per_rev : samples per pinion revolution when an integer, else 0
     """
 
@@ -111,6 +113,7 @@ class Problem:
     params: np.ndarray
     fmax: float
     samples_per_rev: int
+    frate: float = 0.0
 
     @property
     def n_cases(self) -> int:
@@ -260,6 +263,7 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
         raise ValueError("mesh stiffness table has non-finite values")
     coef = np.ascontiguousarray(np.moveaxis(ms.grid.coefficients(np.moveaxis(tabs, 2, 1)), 1, 3))
     fmax = highest_frequency(system, mdl, float(tabs[..., 0].max()))
+    frate = max(fmax, float(modes(system, mdl, float(tabs[..., 0].max()), damped=True).natural_frequencies.max()))
     if check_fs and fs < 2 * fmax:
         raise ValueError(f"fs = {fs!r} Hz is outside the allowed range [{2 * fmax:.6g}, inf): "
                          f"below twice the highest eigenfrequency {fmax:.6g} Hz of model {model}")
@@ -280,12 +284,22 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
     return Problem(model=mdl, mats=mdl.acceleration_form(), tabs=tabs, coef=coef, grid=ms.grid,
                    omega=system.speed_p, y0s=y0s, bounds=bounds, dt=1.0 / fs, n_total=n_total, n_skip=n_skip,
                    angle_feedback=st.angle_feedback, stiffness=ms, params=_codegen.pack(mdl), fmax=fmax,
-                   samples_per_rev=spr_int)
+                   samples_per_rev=spr_int, frate=frate)
 
 
 def auto_substeps(prob: Problem, integrator: str = "dp5") -> int:
     """Smallest substep count with 2π·f_max·h ≤ OMEGA_H[integrator]."""
     return max(1, math.ceil(2 * math.pi * prob.fmax * prob.dt / OMEGA_H[integrator]))
+
+
+def stable_substeps(prob: Problem, integrator: str = "dp5") -> int:
+    """Smallest substep count with |λ|max·h ≤ OMEGA_H[integrator], λ the damped system's eigenvalues.
+
+    Equal to :func:`auto_substeps` unless a mode is over-damped: a real eigenvalue −|λ| far beyond the
+    undamped frequencies (8-DOF models of set A: 32 kHz against 13.8 kHz), for which an explicit step of
+    the undamped bound lies outside the method's stability region and the run diverges.
+    """
+    return max(1, math.ceil(2 * math.pi * max(prob.frate, prob.fmax) * prob.dt / OMEGA_H[integrator]))
 
 
 def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
@@ -384,6 +398,26 @@ def _checked_run(prob: Problem, st: SimulationSettings, store, n_sub: int, auto:
     return out, n_sub, errors
 
 
+def _run_cases(prob: Problem, st: SimulationSettings, store, n_sub: int, auto: bool, parallel: bool, n_cases: int,
+               n_keep: int):
+    """All cases at ``n_sub`` substeps with the accuracy check of ``st``: (out, n_sub, errors)."""
+    errors: list[float] = []
+    if st.accuracy_check == "none":
+        out = integrate(prob, n_sub, store, None, parallel, st.integrator, steady_state_tol=st.steady_state_tol)
+    elif st.accuracy_check == "all":
+        out, n_sub, errors = _checked_run(prob, st, store, n_sub, auto, list(range(n_cases)), parallel)
+    else:
+        rep = 0 if st.accuracy_check == "first" else representative_case(prob)
+        first, n_sub, errors = _checked_run(prob, st, store, n_sub, auto, [rep], parallel)
+        others = [c for c in range(n_cases) if c != rep]
+        out = np.empty((n_cases, n_keep, len(store)))
+        out[rep] = first[0]
+        if others:
+            out[others] = integrate(prob, n_sub, store, others, parallel, st.integrator,
+                                    steady_state_tol=st.steady_state_tol)
+    return out, n_sub, errors
+
+
 def representative_case(prob: Problem) -> int:
     """The case with the lowest Km anywhere (the strongest parametric excitation; first on ties)."""
     return int(np.argmin(prob.tabs[:, :, 0].min(axis=1)))
@@ -453,20 +487,18 @@ def simulate(system: GearSystem, cracks=None, settings: SimulationSettings | Non
     iy = store.index("yp")
     auto = st.substeps is None
     n_sub = auto_substeps(prob, st.integrator) if auto else st.substeps
-    errors: list[float] = []
-    if st.accuracy_check == "none":
-        out = integrate(prob, n_sub, store, None, parallel, st.integrator, steady_state_tol=st.steady_state_tol)
-    elif st.accuracy_check == "all":
-        out, n_sub, errors = _checked_run(prob, st, store, n_sub, auto, list(range(len(cases))), parallel)
-    else:
-        rep = 0 if st.accuracy_check == "first" else representative_case(prob)
-        first, n_sub, errors = _checked_run(prob, st, store, n_sub, auto, [rep], parallel)
-        others = [c for c in range(len(cases)) if c != rep]
-        out = np.empty((len(cases), n_keep, len(store)))
-        out[rep] = first[0]
-        if others:
-            out[others] = integrate(prob, n_sub, store, others, parallel, st.integrator,
-                                    steady_state_tol=st.steady_state_tol)
+    try:
+        out, n_sub, errors = _run_cases(prob, st, store, n_sub, auto, parallel, len(cases), n_keep)
+    except DivergenceError as exc:
+        n_stable = stable_substeps(prob, st.integrator)
+        if not auto or n_sub >= n_stable:
+            raise
+        # an over-damped mode outside the explicit method's stability region at the undamped bound: rerun
+        # from the damped system's bound (runs that did not diverge keep the undamped bound, bit for bit)
+        log.warning("model %s diverged at substeps = %d (%s); it has an over-damped mode at %.0f Hz (undamped "
+                    "bound %.0f Hz): rerunning with substeps = %d", st.model, n_sub, str(exc).split(";")[0],
+                    prob.frate, prob.fmax, n_stable)
+        out, n_sub, errors = _run_cases(prob, st, store, n_stable, auto, parallel, len(cases), n_keep)
     wall = time.perf_counter() - t_start
     from .. import __version__
     prov = {

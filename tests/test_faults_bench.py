@@ -278,8 +278,10 @@ def test_unknown_and_unsuitable_models_are_named():
 
 
 def test_parallel_jobs_write_the_same_records_as_one_process(tmp_path, data_root):
-    """``--jobs 2`` (spawned processes, one thread each) gives every record the same key and scores."""
-    models = '[[models]]\nname = "random"\n[[models]]\nname = "logreg"\n[[models]]\nname = "threshold:raw_rms"'
+    """``--jobs 2`` (spawned processes, one thread each) gives every record the same key and scores; a model
+    that does not serve the task (the depth model ``mean`` on ``detect``) is skipped as in one process."""
+    models = ('[[models]]\nname = "random"\n[[models]]\nname = "logreg"\n[[models]]\nname = "threshold:raw_rms"'
+              '\n[[models]]\nname = "mean"')
     one, two = tmp_path / "one", tmp_path / "two"
     one.mkdir(), two.mkdir()
     assert main(["run", str(_config(one, "p", models=models, root=data_root)), "--workers", "1"]) == 0

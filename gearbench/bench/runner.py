@@ -233,6 +233,13 @@ def _better(task, new: float, old: float) -> bool:
     return new > old if task.kind == "detect" else new < old
 
 
+def _input_kind(ctx, resolved, entry, kind: str, seed: int) -> str:
+    """The input a model asks for ("features" or "tsa"), from an estimator built with its default params."""
+    probe = model_registry.check_estimator_like(ctx.call("building the estimator", resolved.build, {}, seed),
+                                                entry.display, kind)
+    return getattr(probe, "input_kind", "features")
+
+
 def run_one(task, ds: Dataset, inputs, entry, seed: int, out: Path, benchmark: str = "") -> dict | None:
     """Fit and score one model on every fold of repetition ``seed`` of one task.
 
@@ -248,9 +255,7 @@ def run_one(task, ds: Dataset, inputs, entry, seed: int, out: Path, benchmark: s
                                                                                          entry.param_grid)
     grid = {k: v for k, v in grid.items() if k not in entry.params}  # a fixed param is not tuned
     ctx = _Context(entry, task, seed)
-    probe = model_registry.check_estimator_like(ctx.call("building the estimator", resolved.build, {}, seed),
-                                                entry.display, task.kind)
-    input_kind = getattr(probe, "input_kind", "features")
+    input_kind = _input_kind(ctx, resolved, entry, task.kind, seed)
     fields = key_fields(task, ds, entry, resolved, grid, seed, input_kind)
     key = record_key(fields)
     path = Path(out) / task.name / model_folder(entry.display) / f"seed{seed}-{key[:16]}.json"
@@ -366,9 +371,9 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     to one BLAS/OpenMP/torch thread (1: in this process, threads as the libraries choose).  Records do not
     depend on either: seeds are explicit.
     """
-    jobs_n = jobs
     from tqdm import tqdm
 
+    jobs = v.integer("jobs", jobs, lo=1)  # refused before any work
     cfg = config if isinstance(config, BenchmarkConfig) else load_config(config)
     bench = cfg.benchmark
     out = Path(bench.results)
@@ -383,15 +388,14 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     t_build, c_build = time.perf_counter() - t0, cpu_seconds() - c0
     t0, c0 = time.perf_counter(), cpu_seconds()
     listed, reused = [], 0
-    jobs = [(t, m, s) for t in cfg.tasks for m in cfg.models for s in bench.seeds
+    runs = [(t, m, s) for t in cfg.tasks for m in cfg.models for s in bench.seeds
             if m.tasks is None or t.name in m.tasks]
-    jobs_n = v.integer("jobs", jobs_n, lo=1)
-    if jobs_n == 1:
+    if jobs == 1:
         results = (run_one(task_registry.get(t.name), *opened[t.dataset], m, s, out, benchmark=bench.name)
-                   for t, m, s in tqdm(jobs, desc=f"run {bench.name}", disable=not progress))
+                   for t, m, s in tqdm(runs, desc=f"run {bench.name}", disable=not progress))
     else:
-        results = _run_parallel(jobs, opened, out, bench.name, jobs_n, progress)
-    for (t, m, s), rec in zip(jobs, results, strict=True):
+        results = _run_parallel(runs, opened, out, bench.name, jobs, progress)
+    for (t, m, s), rec in zip(runs, results, strict=True):
         if rec:
             reused += bool(rec.pop("reused", False))
             rel = Path(t.name) / model_folder(m.display) / f"seed{s}-{rec['key'][:16]}.json"
@@ -411,10 +415,9 @@ _WORKER_INPUTS: dict = {}
 
 
 def _worker_init(folders: dict) -> None:
-    """Initialise a job process: thread limits, then every dataset and its feature table.
+    """Initialise a job process: one thread per numerical library, then every dataset and its feature table.
 
-    Job process: one thread per numerical library (two cores, two jobs: no oversubscription), then
-    open every dataset and its (cached) feature table.
+    Two cores, two jobs: no oversubscription.  The feature tables are read from their caches.
     """
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = "1"  # read by torch and by libraries not yet loaded
@@ -433,32 +436,34 @@ def _worker_job(task_name: str, dataset: str, entry, seed: int, out: Path, bench
     return None if rec is None else {"key": rec["key"], "reused": bool(rec.get("reused", False))}
 
 
-def _run_parallel(jobs, opened, out, benchmark, n, progress):
-    """``run_one`` of every job in ``n`` spawned processes; results in job order.
+def _run_parallel(runs, opened, out, benchmark, n, progress):
+    """``run_one`` of every (task, model, seed) in ``n`` spawned processes; results in the order of ``runs``.
 
     Synchronous residuals (shared by several models) are cached by this process first, so the jobs
     only read them.
     """
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     from tqdm import tqdm
 
-    for t, m in {(t.dataset, m.name): (t, m) for t, m, _s in jobs}.values():
+    probed = set()
+    for t, m, s in runs:
+        task = task_registry.get(t.name)
         resolved = model_registry.resolve(m.name, m.params, m.import_)
-        probe = resolved.build({}, 0)
-        if getattr(probe, "input_kind", "features") != "features":
-            opened[t.dataset][1].get(probe.input_kind)
+        if (t.dataset, m.name) in probed or task.kind not in resolved.kinds:  # run_one skips those
+            continue
+        probed.add((t.dataset, m.name))
+        kind = _input_kind(_Context(m, task, s), resolved, m, task.kind, s)
+        if kind != "features":
+            opened[t.dataset][1].get(kind)
     folders = {name: str(ds.folder) for name, (ds, _inputs) in opened.items()}
-    with ProcessPoolExecutor(max_workers=min(n, len(jobs)) or 1, mp_context=mp.get_context("spawn"),
+    with ProcessPoolExecutor(max_workers=min(n, len(runs)) or 1, mp_context=mp.get_context("spawn"),
                              initializer=_worker_init, initargs=(folders,)) as ex:
-        futures = [ex.submit(_worker_job, t.name, t.dataset, m, s, out, benchmark) for t, m, s in jobs]
-        bar = tqdm(total=len(futures), desc=f"run {benchmark} ({n} jobs)", disable=not progress)
-        from concurrent.futures import as_completed
-
-        for _f in as_completed(futures):
-            bar.update()
-        bar.close()
+        futures = [ex.submit(_worker_job, t.name, t.dataset, m, s, out, benchmark) for t, m, s in runs]
+        with tqdm(total=len(futures), desc=f"run {benchmark} ({n} jobs)", disable=not progress) as bar:
+            for _f in as_completed(futures):
+                bar.update()
         return [f.result() for f in futures]
 
 

@@ -205,23 +205,17 @@ def new_against_previous(board) -> list:
     """Per task: every new baseline minus the best earlier model, paired on the same unit resamples."""
     out = []
     for tr in board.tasks.values():
-        s = 1 if leaderboard.SCORES[tr.main][1] is not False else -1
         old = [m for m in tr.models if m.model not in NEW_BASELINES and m.model not in ("random", "mean")]
         new = [m for m in tr.models if m.model in NEW_BASELINES]
         if not old or not new:
             continue
         prev = old[0]  # tr.models is sorted best first
         parts = []
+        verdicts = {"better": "beats it", "worse": "is beaten", "tie": "ties"}
         for m in new:
-            if m.rows_key != prev.rows_key:
-                parts.append(f"{m.model} not paired")
-                continue
-            d = m.replicates - prev.replicates
-            lo, hi = metrics.interval(d)
-            diff = m.scores[tr.main][0] - prev.scores[tr.main][0]
-            verdict = ("beats it" if (lo > 0 if s > 0 else hi < 0) else
-                       "is beaten" if (hi < 0 if s > 0 else lo > 0) else "ties")
-            parts.append(f"{m.model} {verdict} ({diff:+.3f} [{lo:+.3f}, {hi:+.3f}])")
+            d = leaderboard.paired_difference(tr, m, prev)
+            parts.append(f"{m.model} not paired" if d["side"] == "unpaired" else
+                         f"{m.model} {verdicts[d['side']]} ({d['diff']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}])")
         out.append(f"* **new baselines on {tr.name}** against the best earlier model, {prev.model} "
                    f"({_ci(*prev.scores[tr.main])}), paired {leaderboard.SCORES[tr.main][0]} difference: "
                    + "; ".join(parts) + ".")

@@ -268,23 +268,30 @@ def analyse(records: list, n_boot: int = 1000, notes: list | None = None) -> Boa
     return board
 
 
+def paired_difference(tr: TaskResult, m: ModelResult, ref: ModelResult) -> dict:
+    """Main score of ``m`` minus that of ``ref`` on the same unit resamples, with its interval.
+
+    ``side``: "better" or "worse" where the interval excludes 0 (by the score's direction), else "tie";
+    "unpaired" (NaN difference) when the two were scored on different test recordings.
+    """
+    if m.rows_key != ref.rows_key:
+        return {"diff": math.nan, "low": math.nan, "high": math.nan, "side": "unpaired"}
+    s = _sign(tr.main)
+    lo, hi = metrics.interval(m.replicates - ref.replicates)
+    side = "worse" if ((hi < 0) if s > 0 else (lo > 0)) else "better" if ((lo > 0) if s > 0 else (hi < 0)) else "tie"
+    return {"diff": m.scores[tr.main][0] - ref.scores[tr.main][0], "low": lo, "high": hi, "side": side}
+
+
 def _paired(tr: TaskResult) -> list:
     """Main score of every model minus that of the best model, on the same unit resamples."""
     best = tr.models[0]
-    s = _sign(tr.main)
+    verdicts = {"worse": f"{best.model} beats it", "better": "beats the best", "tie": "ties with the best",
+                "unpaired": "not paired (different test recordings)"}
     out = []
     for m in tr.models[1:]:
-        if m.rows_key != best.rows_key:
-            out.append({"model": m.model, "best": best.model, "diff": math.nan, "low": math.nan, "high": math.nan,
-                        "verdict": "not paired (different test recordings)"})
-            continue
-        d = m.replicates - best.replicates
-        point = m.scores[tr.main][0] - best.scores[tr.main][0]
-        lo, hi = metrics.interval(d)
-        worse = (hi < 0) if s > 0 else (lo > 0)
-        better = (lo > 0) if s > 0 else (hi < 0)
-        verdict = f"{best.model} beats it" if worse else ("beats the best" if better else "ties with the best")
-        out.append({"model": m.model, "best": best.model, "diff": point, "low": lo, "high": hi, "verdict": verdict})
+        d = paired_difference(tr, m, best)
+        out.append({"model": m.model, "best": best.model, "diff": d["diff"], "low": d["low"], "high": d["high"],
+                    "verdict": verdicts[d["side"]]})
     return out
 
 

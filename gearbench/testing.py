@@ -141,3 +141,27 @@ def dop853_reference(prob, case=0, rtol=1e-10):
         y = sol.y[:, -1]
         j = k
     return out[prob.n_skip:]
+
+
+def resampled_auroc_loop(y, score, fold, unit, drawn) -> float:
+    """Fold-stratified AUROC of one unit resample by explicit pairs.
+
+    The oracle of :class:`gearbench.bench.metrics.StratifiedAUROC`.
+
+    ``drawn``: the units of the resample, with repeats; each draw is a copy of that unit's recordings.
+    Pairs are formed inside a fold, between copies of different units or within one copy.
+    """
+    y, s, fold, unit = np.asarray(y, dtype=bool), np.asarray(score, dtype=float), np.asarray(fold), np.asarray(unit)
+    ix = np.concatenate([np.flatnonzero(unit == u) for u in drawn])
+    copy = np.concatenate([np.full(int(np.sum(unit == u)), k) for k, u in enumerate(drawn)])
+    num = den = 0.0
+    for f in np.unique(fold[ix]):
+        m = fold[ix] == f
+        pos, neg = m & y[ix], m & ~y[ix]
+        sp, sn = s[ix][pos][:, None], s[ix][neg][None, :]
+        up, un = unit[ix][pos][:, None], unit[ix][neg][None, :]
+        cp, cn = copy[pos][:, None], copy[neg][None, :]
+        keep = (up != un) | (cp == cn)
+        num += float(np.sum(((sp > sn) + 0.5 * (sp == sn)) * keep))
+        den += float(np.sum(keep))
+    return num / den if den > 0 else math.nan

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from sklearn.base import BaseEstimator, ClassifierMixin
 
+from gearbench import testing
 from gearbench.bench import leaderboard, metrics, runner, tasks
 from gearbench.bench import models as registry
 from gearbench.bench.config import ModelEntry
@@ -221,7 +222,7 @@ def test_vectorised_bootstrap_equals_the_plain_loop():
     for b in range(boot.n_boot):
         drawn = boot.units[boot.picks[b]]
         ix = np.concatenate([idx[u] for u in drawn])
-        loop["auroc"].append(np.mean([metrics.resampled_auroc_loop(y[rep == r], s[rep == r], fold[rep == r],
+        loop["auroc"].append(np.mean([testing.resampled_auroc_loop(y[rep == r], s[rep == r], fold[rep == r],
                                                                    unit[rep == r], drawn) for r in (0, 1)]))
         loop["tpr"].append(np.mean(flag[ix][y[ix]]))
         loop["fpr"].append(np.mean(flag[ix][~y[ix]]))

@@ -7,7 +7,7 @@ ties) are bootstrapped three ways:
 
 * ``before`` — the implementation of the previous release (``metrics.bootstrap_ci``): per resample,
   ``rng.choice`` of units, concatenation of their rows and a rank-based AUROC (one sort per resample);
-* ``loop`` — the explicit-pairs oracle :func:`gearbench.bench.metrics.resampled_auroc_loop` on the
+* ``loop`` — the explicit-pairs oracle :func:`gearbench.testing.resampled_auroc_loop` on the
   resamples of :class:`gearbench.bench.metrics.UnitBootstrap` (timed on the first ``--loop-resamples``
   and scaled): the reference the vectorised code must equal;
 * ``vectorised`` — :class:`~gearbench.bench.metrics.StratifiedAUROC`: pair counts between units computed
@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 
+from gearbench import testing
 from gearbench.bench import metrics
 
 
@@ -47,10 +48,10 @@ def before_bootstrap_ci(metric, arrays: dict, units, *, n_boot: int = 1000, seed
 
 
 def plain_loop(boot: metrics.UnitBootstrap, y, score, fold, unit) -> np.ndarray:
-    """The same resamples by explicit pairs (:func:`gearbench.bench.metrics.resampled_auroc_loop`)."""
+    """The same resamples by explicit pairs (:func:`gearbench.testing.resampled_auroc_loop`)."""
     out = np.empty(boot.n_boot)
     for b in range(boot.n_boot):
-        out[b] = metrics.resampled_auroc_loop(y, score, fold, unit, boot.units[boot.picks[b]])
+        out[b] = testing.resampled_auroc_loop(y, score, fold, unit, boot.units[boot.picks[b]])
     return out
 
 

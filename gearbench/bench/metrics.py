@@ -36,7 +36,7 @@ the within-unit comparisons about twice their weight in an average resample, so 
 distribution is shifted towards the within-unit AUROC and its percentile interval can miss the point
 estimate (measured on `experiments/quick.toml`, `threshold:raw_rms`: point 0.531, resample mean 0.548,
 interval [0.534, 0.567]; with the correction 0.532 and [0.524, 0.542]).  The loop oracle is
-:func:`resampled_auroc_loop`.
+:func:`gearbench.testing.resampled_auroc_loop`.
 """
 
 from __future__ import annotations
@@ -279,28 +279,6 @@ class StratifiedAUROC:
             with np.errstate(invalid="ignore", divide="ignore"):
                 auc[:, r] = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
         return auc.mean(axis=1) if auc.shape[1] > 1 else auc[:, 0]
-
-
-def resampled_auroc_loop(y, score, fold, unit, drawn) -> float:
-    """Fold-stratified AUROC of one resample by explicit pairs (the oracle of :class:`StratifiedAUROC`).
-
-    ``drawn``: the units of the resample, with repeats; each draw is a copy of that unit's recordings.
-    Pairs are formed inside a fold, between copies of different units or within one copy.
-    """
-    y, s, fold, unit = np.asarray(y, dtype=bool), np.asarray(score, dtype=float), np.asarray(fold), np.asarray(unit)
-    ix = np.concatenate([np.flatnonzero(unit == u) for u in drawn])
-    copy = np.concatenate([np.full(int(np.sum(unit == u)), k) for k, u in enumerate(drawn)])
-    num = den = 0.0
-    for f in np.unique(fold[ix]):
-        m = fold[ix] == f
-        pos, neg = m & y[ix], m & ~y[ix]
-        sp, sn = s[ix][pos][:, None], s[ix][neg][None, :]
-        up, un = unit[ix][pos][:, None], unit[ix][neg][None, :]
-        cp, cn = copy[pos][:, None], copy[neg][None, :]
-        keep = (up != un) | (cp == cn)
-        num += float(np.sum(((sp > sn) + 0.5 * (sp == sn)) * keep))
-        den += float(np.sum(keep))
-    return num / den if den > 0 else math.nan
 
 
 def weighted_rate(event, among, col, n_units: int):

@@ -92,8 +92,6 @@ class Problem:
     y0s : (n_cases, 2n) initial [q, q̇];  bounds : (n_cases, n) divergence bounds
     params : packed coefficients of the generated right-hand side (``_codegen.pack``)
     fmax : highest undamped eigenfrequency at the largest Km (Hz)
-    frate : largest |λ|/2π of the damped first-order system at the largest Km (Hz): above ``fmax`` when a
-        mode is over-damped (a stiff, heavily damped bearing), where the step is bounded by stability
     samples_per_rev : samples per pinion revolution when an integer, else 0
     """
 
@@ -113,7 +111,6 @@ class Problem:
     params: np.ndarray
     fmax: float
     samples_per_rev: int
-    frate: float = 0.0
 
     @property
     def n_cases(self) -> int:
@@ -263,7 +260,6 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
         raise ValueError("mesh stiffness table has non-finite values")
     coef = np.ascontiguousarray(np.moveaxis(ms.grid.coefficients(np.moveaxis(tabs, 2, 1)), 1, 3))
     fmax = highest_frequency(system, mdl, float(tabs[..., 0].max()))
-    frate = max(fmax, float(modes(system, mdl, float(tabs[..., 0].max()), damped=True).natural_frequencies.max()))
     if check_fs and fs < 2 * fmax:
         raise ValueError(f"fs = {fs!r} Hz is outside the allowed range [{2 * fmax:.6g}, inf): "
                          f"below twice the highest eigenfrequency {fmax:.6g} Hz of model {model}")
@@ -284,12 +280,22 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
     return Problem(model=mdl, mats=mdl.acceleration_form(), tabs=tabs, coef=coef, grid=ms.grid,
                    omega=system.speed_p, y0s=y0s, bounds=bounds, dt=1.0 / fs, n_total=n_total, n_skip=n_skip,
                    angle_feedback=st.angle_feedback, stiffness=ms, params=_codegen.pack(mdl), fmax=fmax,
-                   samples_per_rev=spr_int, frate=frate)
+                   samples_per_rev=spr_int)
 
 
 def auto_substeps(prob: Problem, integrator: str = "dp5") -> int:
     """Smallest substep count with 2π·f_max·h ≤ OMEGA_H[integrator]."""
     return max(1, math.ceil(2 * math.pi * prob.fmax * prob.dt / OMEGA_H[integrator]))
+
+
+def damped_rate(prob: Problem) -> float:
+    """Largest |λ|/2π (Hz) of the damped first-order system at the largest Km, at least ``prob.fmax``.
+
+    Above ``fmax`` when a mode is over-damped (a stiff, heavily damped bearing): then the explicit step
+    is bounded by stability, not by the undamped frequencies.  Computed only when needed (one eig).
+    """
+    km = float(prob.tabs[..., 0].max())
+    return max(prob.fmax, float(modes(None, prob.model, km, damped=True).natural_frequencies.max()))
 
 
 def stable_substeps(prob: Problem, integrator: str = "dp5") -> int:
@@ -299,7 +305,7 @@ def stable_substeps(prob: Problem, integrator: str = "dp5") -> int:
     undamped frequencies (8-DOF models of set A: 32 kHz against 13.8 kHz), for which an explicit step of
     the undamped bound lies outside the method's stability region and the run diverges.
     """
-    return max(1, math.ceil(2 * math.pi * max(prob.frate, prob.fmax) * prob.dt / OMEGA_H[integrator]))
+    return max(1, math.ceil(2 * math.pi * damped_rate(prob) * prob.dt / OMEGA_H[integrator]))
 
 
 def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
@@ -497,7 +503,7 @@ def simulate(system: GearSystem, cracks=None, settings: SimulationSettings | Non
         # from the damped system's bound (runs that did not diverge keep the undamped bound, bit for bit)
         log.warning("model %s diverged at substeps = %d (%s); it has an over-damped mode at %.0f Hz (undamped "
                     "bound %.0f Hz): rerunning with substeps = %d", st.model, n_sub, str(exc).split(";")[0],
-                    prob.frate, prob.fmax, n_stable)
+                    damped_rate(prob), prob.fmax, n_stable)
         out, n_sub, errors = _run_cases(prob, st, store, n_stable, auto, parallel, len(cases), n_keep)
     wall = time.perf_counter() - t_start
     from .. import __version__

@@ -284,18 +284,13 @@ def parse_case_numbers(text: str, n: int) -> list[int]:
     out = []
     for part in (p.strip() for p in text.split(",")):
         try:
-            if "-" in part:
-                a, b = (int(x) for x in part.split("-"))
-                if b < a:
-                    raise ValueError(f"cases = {text!r}: range {part!r} runs backwards (write {b}-{a})")
-                out.extend(range(a, b + 1))
-            else:
-                out.append(int(part))
+            a, b = (int(x) for x in part.split("-")) if "-" in part else (int(part), int(part))
         except ValueError as exc:
-            if "backwards" in str(exc):
-                raise
             raise ValueError(f"cases = {text!r}: expected 1-based case numbers and ranges such as "
                              f"'1,10,20', '1-5,20' or 'all'") from exc
+        if b < a:
+            raise ValueError(f"cases = {text!r}: range {part!r} runs backwards (write {b}-{a})")
+        out.extend(range(a, b + 1))
     for c in out:
         if not 1 <= c <= n:
             raise ValueError(f"cases = {text!r}: case {c} is outside the allowed range [1, {n}]")

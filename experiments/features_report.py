@@ -1,6 +1,6 @@
 """Generated facts of the README's "Signals and features" section.
 
-    python experiments/features_report.py [--config experiments/quick.toml] [--out docs/features]
+    python experiments/features_report.py [--config quick] [--out docs/features]
                                           [--trials 200] [--skip-screen]
 
 Writes, under ``--out``:
@@ -79,7 +79,7 @@ def screen_md(config: str, top: int) -> tuple[str, str]:
 
     cfg = load_config(config)
     name, spec = next(iter(cfg.datasets.items()))
-    ds = Dataset.open(build(spec, cfg.benchmark.datasets_root, progress=False))
+    ds = Dataset.open(build(spec, cfg.datasets_dir, progress=False))
     table = FZ.featurize(ds, progress=False)
     meta = ds.meta
     train = (meta["unit"] % 2 == 0).to_numpy()
@@ -157,7 +157,7 @@ def stft_resolution_md(trials: int) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--config", default="experiments/quick.toml",
+    ap.add_argument("--config", default="quick",
                     help="benchmark config whose first dataset is screened")
     ap.add_argument("--out", default="docs/features", help="folder of the generated files")
     ap.add_argument("--trials", type=int, default=200, help="noise draws of the resolution study")

@@ -1,4 +1,4 @@
-"""Build the cached FEM results: data/fem/set_A.json, set_B.json, convergence.json (the reference) and
+"""Build the cached FEM results: gearbench/data/fem/set_A.json, set_B.json, convergence.json (the reference) and
 table_A.json, table_B.json, check_A.json, check_B.json (the stiffness table of ``method="fem"`` and its
 held-out checks).
 

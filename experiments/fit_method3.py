@@ -1,6 +1,6 @@
 """Calibrate method 3's limiting curve on our FEM and check it on held-out crack sizes.
 
-    python experiments/fit_method3.py      # writes data/fem/method3_calibration.json, docs/fem/method3_fit.png
+    python experiments/fit_method3.py  # writes gearbench/data/fem/method3_calibration.json, docs/fem/method3_fit.png
 
 Method 3 (Paper III) thins the cracked side of the tooth beam above the crack tip to a limiting
 curve h_a + (hq − h_a)·P(s)^γ (gearbench/stiffness/tooth.py).  The seed chose its curve "by trying
@@ -79,7 +79,7 @@ def fit(data=None):
 def main() -> int:
     data = R.load("check_A")
     g, report = fit(data)
-    write_json(ROOT / "data" / "fem" / "method3_calibration.json", report, indent=1)
+    write_json(ROOT / "gearbench" / "data" / "fem" / "method3_calibration.json", report, indent=1)
     print(f"calibrated exponent γ = {report['exponent']} (code: METHOD3_CALIBRATED_EXPONENT = "
           f"{METHOD3_CALIBRATED_EXPONENT})")
     print(f"RMS difference from the FEM's stiffness change: fit depths {report['rms_fit_pp']:.2f} pp, held-out "

@@ -1,7 +1,7 @@
 """Headroom of ``gearbench/GearFleet-v0``: reference, best tuned heuristic and PPO; writes docs/policies/fleet.md.
 
     nice -n 10 python experiments/fleet_headroom.py [--tune 100] [--eval 200] [--train-s 600]
-                                                    [--model data/models/fleet_ppo] [--skip-train]
+                                                    [--model gearbench/data/models/fleet_ppo] [--skip-train]
 
 Protocol (:mod:`gearbench.envs.fleet_evaluation`): every policy's parameters by grid search on ``--tune``
 tuning episodes (tuning bank); PPO trained for ``--train-s`` CPU-seconds on the tuning bank, its checkpoint
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     ap.add_argument("--tune", type=int, default=100)
     ap.add_argument("--eval", type=int, default=200)
     ap.add_argument("--train-s", type=float, default=600.0)
-    ap.add_argument("--model", default="data/models/fleet_ppo")
+    ap.add_argument("--model", default="gearbench/data/models/fleet_ppo")
     ap.add_argument("--skip-train", action="store_true")
     ap.add_argument("--out", default=str(OUT))
     args = ap.parse_args(argv)

@@ -1,6 +1,6 @@
 """Power study: how wide is the AUROC interval for a given number of units? (issue 10, item 6)
 
-    python experiments/power.py [--config experiments/leaderboard.toml] [--units 8,16,32,64]
+    python experiments/power.py [--config leaderboard] [--units 8,16,32,64]
                                 [--models threshold:residual_kurtosis,logreg] [--tasks detect,early]
                                 [--out docs/leaderboard]
 
@@ -50,7 +50,7 @@ class UnitSubset:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--config", default="experiments/leaderboard.toml", help="benchmark config of the dataset")
+    ap.add_argument("--config", default="leaderboard", help="benchmark config of the dataset")
     ap.add_argument("--dataset", default="main", help="dataset of the config")
     ap.add_argument("--units", default="8,16,32,64", help="numbers of units (comma separated); the largest equal to "
                     "the config's units reuses the leaderboard's own dataset")
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     base = cfg.datasets[args.dataset]
     spec = base if max(sizes) == base.units else DatasetSpec(**{**base.model_dump(), "units": max(sizes),
                                                                  "name": f"{base.name}-power"})
-    ds = Dataset.open(build(spec, cfg.benchmark.datasets_root, workers=args.workers))
+    ds = Dataset.open(build(spec, cfg.datasets_dir, workers=args.workers))
     feats = featurize(ds)
     models = [ModelEntry(name=m) for m in args.models.split(",")]
     task_names = args.tasks.split(",")

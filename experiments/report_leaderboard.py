@@ -1,9 +1,10 @@
 """The leaderboard and its analyses for the README, from one run's records.
 
-    python experiments/report_leaderboard.py [--results results/leaderboard] [--out docs/leaderboard]
+    python experiments/report_leaderboard.py [--results DIR] [--out docs/leaderboard]
 
-Reads the records named by the run manifest of ``--results`` (every model and task found there: no model
-list here), analyses them once (:func:`gearbench.bench.leaderboard.analyse`) and writes into ``--out``:
+Reads the records named by the run manifest of ``--results`` (default: the folder of ``gearbench run
+leaderboard``, under the cache folder; every model and task found there: no model list here), analyses
+them once (:func:`gearbench.bench.leaderboard.analyse`) and writes into ``--out``:
 
 * ``leaderboard.md/.html/.png``, ``paired.md``, ``ranks.md`` (cross-dataset claims) — as ``gearbench run``;
 * ``analysis.md`` (+ ``earliest_detectable.png``) —
@@ -336,10 +337,17 @@ def plot_earliest(ear, path):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--results", default="results/leaderboard", help="results folder of a run (with its manifest)")
-    ap.add_argument("--datasets-root", default="cache/datasets", help="where the run's datasets were built")
+    ap.add_argument("--results", default=None, help="results folder of a run (with its manifest; None: that of "
+                    "`gearbench run leaderboard`, under the cache folder)")
+    ap.add_argument("--datasets-root", default=None, help="where the run's datasets were built (None: as --results)")
     ap.add_argument("--out", default="docs/leaderboard", help="output folder")
     args = ap.parse_args(argv)
+    if args.results is None or args.datasets_root is None:
+        from gearbench.bench.config import load_config
+
+        builtin = load_config("leaderboard")
+        args.results = builtin.results_dir if args.results is None else args.results
+        args.datasets_root = builtin.datasets_dir if args.datasets_root is None else args.datasets_root
     records, manifest = load_results(args.results)
     board = leaderboard.analyse(records, n_boot=manifest.get("n_boot", N_BOOT), notes=manifest["notes"])
     out = Path(args.out)

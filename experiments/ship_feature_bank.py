@@ -1,4 +1,4 @@
-"""Build the feature bank of the default environments (noise seed 0) and write it to data/featurebanks/.
+"""Build the feature bank of the default environments (noise seed 0) and write it to gearbench/data/featurebanks/.
 
     python experiments/ship_feature_bank.py
 

@@ -27,7 +27,7 @@ exit status: 0 success, 1 error of the environment (a file or folder, a missing 
 unexpected failure), 2 invalid input (arguments, configuration values), 130 interrupted (Ctrl-C).
 
 examples:
-  gearbench run experiments/quick.toml          the embedded default benchmark
+  gearbench run quick                           the embedded default benchmark (results in the cache folder)
   gearbench reproduce all --out docs/reproduce  the seed's results (figures, tables, summaries)
   gearbench stiffness --cases 1,10,20 --plot results/km.png"""
 

@@ -13,12 +13,30 @@
 
 from __future__ import annotations
 
+import enum
 import os
 from importlib import resources
 from pathlib import Path
 
 #: environment variable that moves the cache folder
 CACHE_ENV = "GEARBENCH_CACHE_DIR"
+
+
+class _Default(enum.Enum):
+    CACHE = "the gearbench cache folder"
+
+    def __repr__(self) -> str:
+        return "paths.DEFAULT_CACHE"
+
+
+#: a parameter default meaning "a subfolder of :func:`cache_dir`" (e.g. ``cache_dir("envs")`` for the feature
+#: banks of the environments); an enum member, so it keeps its identity across processes (pickling)
+DEFAULT_CACHE = _Default.CACHE
+
+
+def cache_or(value, *parts: str):
+    """``cache_dir(*parts)`` when ``value`` is :data:`DEFAULT_CACHE`, else ``value`` unchanged (None included)."""
+    return cache_dir(*parts) if value is DEFAULT_CACHE else value
 
 
 def cache_dir(*parts: str) -> Path:
@@ -38,13 +56,21 @@ def cache_dir(*parts: str) -> Path:
     return root.joinpath(*parts)
 
 
+def data_dir(*parts: str) -> Path:
+    """The folder ``gearbench/data`` (joined with ``parts``) of the imported package; it may not exist.
+
+    The folder the shipped data are read from and where the scripts that regenerate them write
+    (``experiments/fem_reference.py``, ``experiments/ship_feature_bank.py``).
+    """
+    return Path(str(resources.files("gearbench").joinpath("data", *parts)))
+
+
 def shipped(*parts: str) -> Path:
     """Path of a file shipped in ``gearbench/data`` (e.g. ``shipped("fem", "set_A.json")``).
 
     Raises FileNotFoundError naming the file when the package does not ship it.
     """
-    ref = resources.files("gearbench").joinpath("data", *parts)
-    path = Path(str(ref))
+    path = data_dir(*parts)
     if not path.exists():
         raise FileNotFoundError(f"gearbench ships no data file data/{'/'.join(parts)} (looked in {path}); "
                                 "reinstall the package")

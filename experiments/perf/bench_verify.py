@@ -1,6 +1,6 @@
 """What checking a dataset's digests costs, against what using the dataset costs anyway.
 
-    python experiments/perf/bench_verify.py [--config experiments/leaderboard.toml] [--dataset main]
+    python experiments/perf/bench_verify.py [--config leaderboard] [--dataset main]
         [--out docs/datasets/verify_cost.txt]
 
 Builds the dataset if it is not cached (under the config's ``datasets_root``), then times, best of
@@ -45,7 +45,7 @@ def main() -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--config", default="experiments/leaderboard.toml", help="benchmark config holding the dataset")
+    ap.add_argument("--config", default="leaderboard", help="benchmark config holding the dataset")
     ap.add_argument("--dataset", default="main", help="name of the dataset in the config")
     ap.add_argument("--repeat", type=int, default=3, help="timed runs of each step (the best is kept)")
     ap.add_argument("--workers", type=int, default=None, help="build workers if the dataset is not cached")
@@ -54,7 +54,7 @@ def main() -> int:
 
     cfg = load_config(args.config)
     spec = cfg.datasets[args.dataset]
-    folder = D.build(spec, cfg.benchmark.datasets_root, workers=args.workers)
+    folder = D.build(spec, cfg.datasets_dir, workers=args.workers)
     ds = D.Dataset.open(folder, full=True)
     report = D.verify(folder, full=True)
     n_files, n_bytes = report.files, report.bytes_total

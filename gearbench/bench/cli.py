@@ -62,6 +62,13 @@ def _dataset_errors(func):
     return wrapper
 
 
+def _root(args) -> Path:
+    """The ``--root`` folder of a dataset command; by default ``<cache folder>/datasets``."""
+    from .. import paths
+
+    return Path(args.root) if args.root is not None else paths.cache_dir("datasets")
+
+
 def _dataset_target(args):
     """(spec, dataset folder) of the SPEC_OR_FOLDER argument.
 
@@ -78,7 +85,7 @@ def _dataset_target(args):
         spec = load_spec(p)
     except ValueError as exc:
         raise _not_a_spec(p, exc) from None
-    return spec, Path(args.root) / spec.folder_name
+    return spec, _root(args) / spec.folder_name
 
 
 @_dataset_errors
@@ -106,10 +113,10 @@ def _cmd_dataset_verify(args) -> int:
     else:
         from ..datasets import load_spec
 
-        folder = Path(args.root) / load_spec(p).folder_name
+        folder = _root(args) / load_spec(p).folder_name
         if not folder.is_dir():
-            raise ValueError(f"no dataset at {folder}: build it with: gearbench dataset build {args.spec} "
-                             f"--root {args.root}")
+            raise ValueError(f"no dataset at {folder}: build it with: gearbench dataset build {args.spec}"
+                             + (f" --root {args.root}" if args.root is not None else ""))
     report = verify(folder, full=not args.fast)
     if report.ok:
         print(f"dataset {report.spec.name} at {folder}: ok ({report.n_shards} shards, {report.files} files, "
@@ -130,8 +137,8 @@ def _cmd_run(args) -> int:
     from .runner import ModelError, load_results, run
 
     cfg = load_config(args.config, allow_import=args.allow_import)
-    with results_folder.lock(cfg.benchmark.results, cfg.benchmark.name, "benchmark.results"):
-        results_folder.claim(cfg.benchmark.results, results_folder.OUTPUTS, "benchmark.results")  # before work
+    with results_folder.lock(cfg.results_dir, cfg.benchmark.name, "benchmark.results"):
+        results_folder.claim(cfg.results_dir, results_folder.OUTPUTS, "benchmark.results")  # before work
         return _run_and_render(args, cfg, analyse, missing_comparison_packages, render, to_text, ModelError,
                                load_results, run)
 
@@ -150,11 +157,11 @@ def _run_and_render(args, cfg, analyse, missing_comparison_packages, render, to_
             raise
         print(f"gearbench run: error: {exc}", file=sys.stderr)
         return 1
-    records, manifest = load_results(cfg.benchmark.results)
+    records, manifest = load_results(cfg.results_dir)
     t1 = time.perf_counter()
     board = analyse(records, n_boot=cfg.benchmark.n_boot, notes=manifest["notes"])
     print(to_text(board))
-    paths = render(board, cfg.benchmark.results, title=f"gearbench leaderboard: {cfg.benchmark.name}")
+    paths = render(board, cfg.results_dir, title=f"gearbench leaderboard: {cfg.benchmark.name}")
     tm = manifest["timings"]
     print(f"leaderboard: {paths['md']}, {paths['html']}, {paths['png']}")
     print(f"time: build (datasets and features) {tm['build_s']:.0f} s (CPU {tm['build_cpu_s']:.0f} s), run (fit and "
@@ -170,6 +177,10 @@ def _cmd_leaderboard(args) -> int:
     from .leaderboard import analyse, render
     from .runner import load_results
 
+    if args.results is None:  # the results of `gearbench run quick`
+        from .config import load_config
+
+        args.results = str(load_config("quick").results_dir)
     records, manifest = load_results(check_folder("results", args.results))
     if not records:
         raise ValueError(f"results = {args.results!r}: the run manifest names no result records")
@@ -196,7 +207,8 @@ def register(sub) -> None:
                              "repair a damaged one")
     b.add_argument("spec", metavar="SPEC_OR_FOLDER",
                    help="dataset spec TOML file, or a dataset folder (its stored spec; its parent is the root)")
-    b.add_argument("--root", default="cache/datasets", help="folder holding the datasets (for a spec file)")
+    b.add_argument("--root", default=None,
+                   help="folder holding the datasets (for a spec file; None: <cache folder>/datasets)")
     b.add_argument("--workers", type=_processes("--workers"), default=None,
                    help="local worker processes (None: this process, the kernel threaded over all cores)")
     b.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler")
@@ -207,7 +219,8 @@ def register(sub) -> None:
     v = dsub.add_parser("verify", formatter_class=fmt,
                         help="check every file of a dataset against its SHA-256; exit 1 naming each bad shard")
     v.add_argument("spec", metavar="SPEC_OR_FOLDER", help="dataset spec TOML file, or a dataset folder")
-    v.add_argument("--root", default="cache/datasets", help="folder holding the datasets (for a spec file)")
+    v.add_argument("--root", default=None,
+                   help="folder holding the datasets (for a spec file; None: <cache folder>/datasets)")
     v.add_argument("--fast", action="store_true",
                    help="skip hashing files unchanged (size, mtime, ctime, inode) since they last verified")
     v.set_defaults(func=_cmd_dataset_verify)
@@ -215,7 +228,9 @@ def register(sub) -> None:
                        description="Build the config's datasets, fit and score every model on every task and "
                                    "seed (resuming from stored records), write the run manifest and the "
                                    "leaderboard into the config's results folder.")
-    r.add_argument("config", help="benchmark config (TOML), e.g. experiments/quick.toml")
+    r.add_argument("config", help="benchmark config: a TOML file (its relative folders are relative to the file's "
+                                  "folder) or a built-in config's name, quick or leaderboard (results and "
+                                  "datasets under the cache folder, $GEARBENCH_CACHE_DIR)")
     r.add_argument("--workers", type=_processes("--workers"), default=None,
                    help="local worker processes building datasets (None: this process, threaded over all cores)")
     r.add_argument("--jobs", type=_processes("--jobs"), default=1,
@@ -230,7 +245,8 @@ def register(sub) -> None:
     lb = sub.add_parser("leaderboard", help="render a run's results to Markdown, HTML and PNG", formatter_class=fmt,
                         description="Render the records named by a results folder's run manifest (records of "
                                     "other configs in the folder are left out, and the output says so).")
-    lb.add_argument("results", nargs="?", default="results/quick", help="results folder of a run")
+    lb.add_argument("results", nargs="?", default=None,
+                    help="results folder of a run (None: that of `gearbench run quick`, <cache folder>/results/quick)")
     lb.add_argument("--out", default=None, help="output folder (None: the results folder)")
     from .._validate import N_BOOT_RANGE
 

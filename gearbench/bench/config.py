@@ -5,7 +5,7 @@
 name = "quick"
 seeds = [0, 1, 2]
 results = "results/quick"          # one JSON record per (model, task, seed)
-datasets_root = "cache/datasets"
+datasets_root = "datasets"          # optional; default: <cache folder>/datasets, shared by every config
 
 [datasets.small]                    # a DatasetSpec (gearbench.datasets), inline
 preset = "A"
@@ -24,7 +24,18 @@ tasks = ["detect", "shift_speed"]   # optional: only these of the config's tasks
 ```
 
 ``results`` and ``datasets_root`` are folders: non-empty, no NUL, not ``.``; a relative path may not
-leave the folder the command runs in (no ``..``): a path elsewhere must be given absolute, on purpose.
+leave the folder it is relative to (no ``..``): a path elsewhere must be given absolute, on purpose.
+A relative path is relative to (:attr:`BenchmarkConfig.base`):
+
+* the config file's folder, for a config read from a file (``gearbench run my/run.toml`` with
+  ``results = "results/run"`` writes ``my/results/run``, wherever the command runs);
+* the cache folder (:func:`gearbench.paths.cache_dir`: ``$GEARBENCH_CACHE_DIR``, else the user cache
+  folder) for a built-in config named by its name (``gearbench run quick``: ``<cache>/results/quick``,
+  datasets in ``<cache>/datasets``), so it runs from any folder and never writes into it;
+* the current folder for a config built in Python (:class:`BenchmarkConfig` without a file).
+
+Without ``datasets_root`` the datasets go to ``<cache folder>/datasets``, shared by every config (a dataset
+folder is named by the hash of its spec, so configs declaring the same dataset share it).
 A config read from a file may ``import`` only modules of gearbench, baselines and installed plug-ins
 unless the caller allows it (``load_config(path, allow_import=True)``, ``gearbench run --allow-import``).
 
@@ -34,10 +45,21 @@ digit, no ``..``): a label names a folder under ``results``, so nothing may poin
 
 from __future__ import annotations
 
-from pathlib import PurePath
+import os
+from pathlib import Path, PurePath
 
-from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationInfo, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    StrictInt,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
+from .. import paths
 from .._io import validated_toml
 from .._validate import N_BOOT_RANGE
 from ..datasets import DatasetSpec
@@ -53,17 +75,23 @@ class BenchmarkSection(BaseModel):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     seeds: list[StrictInt] = Field(default=[0], min_length=1)
     results: str = "results"
-    datasets_root: str = "cache/datasets"
+    datasets_root: str | None = None  # None: <cache folder>/datasets
     n_boot: StrictInt = Field(1000, ge=N_BOOT_RANGE[0], le=N_BOOT_RANGE[1])
 
     @field_validator("results", "datasets_root")
     @classmethod
     def _folder(cls, value, info):
-        return check_folder(f"benchmark.{info.field_name}", value)
+        if value is None and info.field_name == "datasets_root":
+            return None
+        base = "the config file's folder" if (info.context or {}).get("from_file") else "the current folder"
+        return check_folder(f"benchmark.{info.field_name}", value, base)
 
 
-def check_folder(where: str, value) -> str:
-    """An output folder: non-empty, no NUL, not ``.``, and a relative one without ``..`` (else ``ValueError``)."""
+def check_folder(where: str, value, base: str = "the current folder") -> str:
+    """An output folder: non-empty, no NUL, not ``.``, and a relative one without ``..`` (else ``ValueError``).
+
+    ``base``: what a relative path is relative to, as the error messages say it.
+    """
     if not isinstance(value, str) or not value.strip():
         raise ValueError(f"{where} = {value!r} is empty: name a folder for the output, e.g. 'results/run1' "
                          "(an empty path would write into the current folder)")
@@ -72,10 +100,10 @@ def check_folder(where: str, value) -> str:
     p = PurePath(value)
     if not p.is_absolute():
         if ".." in p.parts:
-            raise ValueError(f"{where} = {value!r} leaves the current folder ('..'); give an absolute path if "
+            raise ValueError(f"{where} = {value!r} leaves {base} ('..'); give an absolute path if "
                              "the output is meant to go there")
         if p.parts == () or str(p) == ".":
-            raise ValueError(f"{where} = {value!r} is the current folder itself: name a folder inside it")
+            raise ValueError(f"{where} = {value!r} is {base} itself: name a folder inside it")
     return value
 
 
@@ -122,6 +150,27 @@ class BenchmarkConfig(BaseModel):
     datasets: dict[str, DatasetSpec]
     tasks: list[TaskEntry] = Field(min_length=1)
     models: list[ModelEntry] = Field(min_length=1)
+    _base: Path | None = PrivateAttr(None)
+
+    @property
+    def base(self) -> Path:
+        """The folder relative ``results`` and ``datasets_root`` are relative to (module doc).
+
+        The config file's folder, the cache folder for a built-in config, ``Path(".")`` (the current
+        folder) for a config built in Python.
+        """
+        return Path(".") if self._base is None else self._base
+
+    @property
+    def results_dir(self) -> Path:
+        """The results folder, ``benchmark.results`` resolved against :attr:`base`."""
+        return self.base / self.benchmark.results
+
+    @property
+    def datasets_dir(self) -> Path:
+        """The datasets root: ``benchmark.datasets_root`` resolved against :attr:`base`, else ``<cache>/datasets``."""
+        root = self.benchmark.datasets_root
+        return paths.cache_dir("datasets") if root is None else self.base / root
 
     @model_validator(mode="before")
     @classmethod
@@ -176,10 +225,22 @@ def _folder_name(display: str) -> str:
 
 
 def load_config(path, *, allow_import: bool = False) -> BenchmarkConfig:
-    """Read and validate a benchmark config; errors name the offending key.
+    """Read and validate a benchmark config (a TOML file, or the name of a built-in config); errors name the key.
 
+    ``path``: a file, or a bare name (no folder, no suffix) of a config shipped with the package
+    (:func:`gearbench.paths.builtin_configs`: ``quick``, ``leaderboard``); an existing file wins over a
+    built-in name.  Relative folders of the config resolve against :attr:`BenchmarkConfig.base` (module doc).
     ``allow_import``: let the config import modules outside gearbench, baselines and the installed
     plug-ins (their code runs).  Without it such an ``import`` is refused before anything is imported.
     """
-    return validated_toml(path, BenchmarkConfig, "benchmark config",
-                          context={"from_file": True, "allow_import": bool(allow_import)})
+    text = os.fspath(path)
+    builtin = False
+    if "\x00" not in text and not os.path.lexists(text) and PurePath(text).name == text and "." not in text:
+        try:
+            path, builtin = paths.resolve_config(text)
+        except FileNotFoundError as exc:
+            raise ValueError(str(exc)) from None
+    cfg = validated_toml(path, BenchmarkConfig, "benchmark config",
+                         context={"from_file": True, "allow_import": bool(allow_import)})
+    cfg._base = paths.cache_dir() if builtin else Path(path).parent
+    return cfg

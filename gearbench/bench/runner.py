@@ -467,8 +467,8 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     if workers is not None:
         workers = v.integer("workers", workers, lo=1, hi=v.MAX_PROCESSES)
     cfg = config if isinstance(config, BenchmarkConfig) else load_config(config, allow_import=allow_import)
-    with results_folder.lock(cfg.benchmark.results, cfg.benchmark.name, "benchmark.results"):
-        results_folder.claim(cfg.benchmark.results, [MANIFEST], "benchmark.results")
+    with results_folder.lock(cfg.results_dir, cfg.benchmark.name, "benchmark.results"):
+        results_folder.claim(cfg.results_dir, [MANIFEST], "benchmark.results")
         return _run(cfg, progress, scheduler, workers, jobs, client)
 
 
@@ -480,13 +480,13 @@ def _run(cfg, progress, scheduler, workers, jobs, client=None) -> dict:
         raise ValueError(f"jobs = {jobs} with a Dask scheduler: the cluster's workers set the parallelism; "
                          "leave jobs at 1")
     bench = cfg.benchmark
-    out = Path(bench.results)
+    out = cfg.results_dir
     t0, c0 = time.perf_counter(), cpu_seconds()
     opened = {}
     for t in cfg.tasks:
         if t.dataset not in opened:
             spec = cfg.datasets[t.dataset]
-            folder = build(spec, bench.datasets_root, progress=progress, scheduler=scheduler, workers=workers,
+            folder = build(spec, cfg.datasets_dir, progress=progress, scheduler=scheduler, workers=workers,
                            client=client)
             ds = Dataset.open(folder)
             opened[t.dataset] = (ds, Inputs(ds, featurize(ds, progress=progress)))

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import paths
 from .._io import (
     remove_stale_temporaries,
     sha256_bytes,
@@ -126,9 +127,11 @@ def _build_one(spec_json: str, folder: str, shard: int, parallel: bool = False) 
     return _write_shard(Path(folder), shard, signals, rows, spec.content_hash())
 
 
-def build(spec: DatasetSpec, root="cache/datasets", *, workers: int | None = None,
+def build(spec: DatasetSpec, root=paths.DEFAULT_CACHE, *, workers: int | None = None,
           scheduler: str | None = None, client=None, progress: bool = True, max_bytes: float | None = None) -> Path:
     """Build, finish or repair ``spec`` under ``root``; return the dataset folder.
+
+    ``root``: a folder; by default ``<cache folder>/datasets`` (:func:`gearbench.paths.cache_dir`).
 
     A finished dataset is verified (:func:`verify`); if anything fails, exactly the bad shards are
     rebuilt and the tables and manifest rewritten.  An unfinished one resumes: shards that verify
@@ -141,7 +144,7 @@ def build(spec: DatasetSpec, root="cache/datasets", *, workers: int | None = Non
     scheduler : address of a Dask distributed scheduler (or pass ``client``).
     max_bytes : size limit of the dataset (default :func:`max_dataset_bytes`).
     """
-    folder = Path(root) / spec.folder_name
+    folder = Path(paths.cache_or(root, "datasets")) / spec.folder_name
     try:
         return _build(spec, folder, workers, scheduler, client, progress, max_bytes)
     except DatasetStorageError:

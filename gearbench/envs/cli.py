@@ -19,10 +19,13 @@ import sys
 import time
 from pathlib import Path
 
+from .. import paths
+
 log = logging.getLogger(__name__)
 
 DEFAULT_OUT = "results/policies"
-SHIPPED_MODEL = "data/models/gear_inspection_learned.npz"
+#: the learned policy shipped as package data (gearbench/data/models)
+SHIPPED_MODEL = str(paths.data_dir("models", "gear_inspection_learned.npz"))
 TRAINED_MODEL = "models/learned"
 
 

@@ -329,12 +329,12 @@ def _bank_missing(kwargs: dict) -> bool:
     from .gear_inspection import GearInspectionEnv
     from .measurement import FeatureBank
 
-    if kwargs.get("cache_dir", "cache/envs") is None:
-        return False  # memory only: built where it is used
     e = GearInspectionEnv(**{**kwargs, "fidelity": "simulate", "progress": False})
+    if e.cache_dir is None:
+        return False  # memory only: built where it is used
     spec = FeatureBank.spec(e.system, e.growth, e.settings, e.speeds_rpm, e.loads, e.n_depths, e.n_draws,
                             e.features, kwargs["bank_seed"])
-    return not (Path(kwargs.get("cache_dir", "cache/envs")) / f"featurebank-{FeatureBank.key_of(spec)}.npz").exists()
+    return not (Path(e.cache_dir) / f"featurebank-{FeatureBank.key_of(spec)}.npz").exists()
 
 
 def _build_bank(kwargs: dict) -> str:

@@ -110,7 +110,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .. import _validate as v
-from .. import presets
+from .. import paths, presets
 from .degradation import CrackGrowth, CrackState, EpisodeMaterial, root_stress
 from .measurement import (
     DEFAULT_FEATURES,
@@ -189,7 +189,8 @@ class GearInspectionEnv(gym.Env):
         Parameters of :class:`~gearbench.envs.measurement.MeasurementSettings` (fs, snr_db, ...).
     n_depths, n_draws, bank_seed, cache_dir, bank_interpolation, progress :
         Feature bank: depth grid points, noise draws per grid point, seed of its noise, cache folder
-        (None: memory only), "linear" or "nearest", tqdm progress while building.
+        (None: memory only; default ``<cache folder>/envs``, :func:`gearbench.paths.cache_dir`), "linear" or
+        "nearest", tqdm progress while building.
         ``n_draws`` = 128 by default.  A policy tuned on one bank meets the same 128 noise draws again and
         again; ``gearbench policy eval`` measures what that is worth (the bank bias: the policy on the bank
         it was tuned or trained on minus a bank of another noise seed, paired over the same episodes).
@@ -208,7 +209,7 @@ class GearInspectionEnv(gym.Env):
                  replacement_hours: float = 4.0, failure_hours: float = 24.0, pod_a50: float = 0.3e-3,
                  pod_beta: float = 0.3, growth: dict | None = None, features=DEFAULT_FEATURES,
                  measurement: dict | None = None, n_depths: int = 53, n_draws: int = 128,
-                 bank_seed: int = 0, cache_dir="cache/envs", bank_interpolation: str = "linear",
+                 bank_seed: int = 0, cache_dir=paths.DEFAULT_CACHE, bank_interpolation: str = "linear",
                  progress: bool = True, n_reference: int = 8, render_mode=None):
         self.fidelity = v.choice("fidelity", fidelity, set(FIDELITIES))
         self.system = presets.get(preset)
@@ -241,7 +242,7 @@ class GearInspectionEnv(gym.Env):
         self.n_draws = v.integer("n_draws", n_draws, lo=1)
         self.bank_seed = v.integer("bank_seed", bank_seed, lo=0)
         self.n_reference = v.integer("n_reference", n_reference, lo=1)
-        self.cache_dir = cache_dir
+        self.cache_dir = cache_dir = paths.cache_or(cache_dir, "envs")
         if render_mode is not None:
             raise ValueError(f"render_mode = {render_mode!r} is not one of [None]")
         self.render_mode = None

@@ -21,7 +21,7 @@ The same metadata and a SHA-256 of the arrays are stored in the file and checked
 stale, foreign, truncated or damaged file is rebuilt, never used (and nothing in it is unpickled).
 
 Shipped banks: before ``cache_dir``, :meth:`FeatureBank.get` looks in :data:`SHIPPED_BANKS`
-(``data/featurebanks/`` of the source tree; the bank of the default environments, noise seed 0, is there),
+(``gearbench/data/featurebanks/``, package data; the bank of the default environments, noise seed 0, is there),
 read and checked exactly like a cache file; a shipped file that is not the requested bank (e.g. after a
 ``SIMULATOR_VERSION`` change) is ignored and the bank is built into ``cache_dir``.  So the first
 ``gym.make`` of a default environment loads in well under a second instead of building for about a minute.
@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _validate as v
+from .. import paths
 from .._io import atomic_path
 
 log = logging.getLogger(__name__)
@@ -59,8 +60,8 @@ DEFAULT_FEATURES = ("raw_rms", "residual_rms", "residual_kurtosis", "sb_peak_h1"
 EXCLUDED_FEATURES = ("residual_na4",)
 
 _BANKS: dict[str, FeatureBank] = {}
-#: Folder of the banks shipped with the source tree (a read-only cache tier, see the module doc).
-SHIPPED_BANKS = Path(__file__).resolve().parents[2] / "data" / "featurebanks"
+#: Folder of the banks shipped with the package (a read-only cache tier, see the module doc).
+SHIPPED_BANKS = paths.data_dir("featurebanks")
 
 
 @dataclass(frozen=True)
@@ -232,11 +233,14 @@ class FeatureBank:
     @classmethod
     def get(cls, system, growth, settings: MeasurementSettings, speeds_rpm, loads, *, n_depths: int = 53,
             n_draws: int = 128, feature_names=DEFAULT_FEATURES, seed: int = 0,
-            cache_dir: str | os.PathLike | None = "cache/envs", progress: bool = True) -> FeatureBank:
+            cache_dir: str | os.PathLike | None = paths.DEFAULT_CACHE, progress: bool = True) -> FeatureBank:
         """The bank for these parameters: from memory, from ``cache_dir``, or built.
 
         From :data:`SHIPPED_BANKS` or ``cache_dir``: metadata and content digest checked; a stale, damaged or
-        foreign file is rebuilt.  A built bank is cached atomically.
+        foreign file is rebuilt.  A built bank is cached atomically.  ``cache_dir``: a folder, None (memory
+        only) or :data:`gearbench.paths.DEFAULT_CACHE` (``<cache folder>/envs``, :func:`gearbench.paths.cache_dir`).
+        Building (one simulation per operating point and depth, about a minute for the default environment on
+        two cores) is announced at WARNING level, naming the bank and where it goes, so it is never silent.
         """
         spec = cls.spec(system, growth, settings, speeds_rpm, loads, n_depths, n_draws, feature_names, seed)
         key = cls.key_of(spec)
@@ -249,6 +253,7 @@ class FeatureBank:
                 return _BANKS[key]
             except Exception as exc:  # a stale shipped file is not used
                 log.info("shipped feature bank %s not used (%s)", shipped, exc)
+        cache_dir = paths.cache_or(cache_dir, "envs")
         path = Path(cache_dir) / f"featurebank-{key}.npz" if cache_dir is not None else None
         bank = None
         if path is not None and path.exists():
@@ -257,6 +262,10 @@ class FeatureBank:
             except Exception as exc:  # any unreadable or stale file is rebuilt, never used
                 log.warning("feature bank %s not used (%s): rebuilding", path, exc)
         if bank is None:
+            log.warning("building feature bank %s: %d simulations (%d operating points x %d depths), then %d noise "
+                        "draws each; cached to %s", key, len(speeds_rpm) * len(loads) * n_depths,
+                        len(speeds_rpm) * len(loads), n_depths, n_draws,
+                        path if path is not None else "memory only (cache_dir=None)")
             bank = cls.build(system, growth, settings, speeds_rpm, loads, n_depths=n_depths, n_draws=n_draws,
                              feature_names=feature_names, seed=seed, key=key, progress=progress)
             bank.spec = spec

@@ -1,4 +1,4 @@
-"""Cached FEM reference results (``data/fem/*.json``).
+"""Cached FEM reference results (``gearbench/data/fem/*.json``, package data).
 
 Written by ``experiments/fem_reference.py``, read without the ``fem`` extra (NumPy and JSON only).
 
@@ -27,10 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import paths
+
 #: bump when the FEM's numbers change for the same inputs (part of the cache digest)
 FEM_VERSION = "2"
-#: folder of the cached results (the repository's data/fem)
-DATA_DIR = Path(__file__).resolve().parents[2] / "data" / "fem"
+#: folder of the cached results (the package data folder ``gearbench/data/fem``, :func:`gearbench.paths.data_dir`)
+DATA_DIR = paths.data_dir("fem")
 #: contact points per tooth, evenly spaced over the path of contact (ends included)
 POSITIONS = 16
 PLANES = ("strain", "stress")

@@ -22,9 +22,11 @@ def register(subparsers) -> None:
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--set", dest="recording_set", required=True, help="recording-set file (.toml)")
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--train", help="dataset spec (.toml, built if needed) or built dataset folder to fit on")
+    src.add_argument("--train", help="dataset spec or benchmark config (.toml, built if needed), a built-in config's "
+                                     "name (quick), or a built dataset folder to fit on")
     src.add_argument("--model", help="saved detector (<name>.npz + <name>.json) to load instead of fitting")
-    p.add_argument("--root", default="cache/datasets", help="dataset cache folder (with --train SPEC.toml)")
+    p.add_argument("--root", default=None,
+                   help="dataset cache folder (with --train SPEC.toml; None: <cache folder>/datasets)")
     p.add_argument("--out", default="results/score", help="output folder")
     p.add_argument("--save-model", default=None, help="write the fitted detector here (default: OUT/model)")
     p.add_argument("--revolutions", type=int, default=1, help="revolutions of the monitored shaft per window")

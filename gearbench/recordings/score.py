@@ -184,16 +184,20 @@ def _training_recordings(train: str, root: str):
     """Recordings of the simulated dataset named by ``--train``.
 
     A built dataset folder; a dataset spec (.toml, ``[dataset]`` or top level); or a benchmark config
-    (.toml with ``[datasets.NAME]``, ``CONFIG.toml:NAME`` picks one, default the first).  Specs are built
-    under ``root`` if needed.
+    (.toml with ``[datasets.NAME]``, ``CONFIG.toml:NAME`` picks one, default the first; or the name of a
+    built-in config, :func:`gearbench.paths.builtin_configs`).  Specs are built under ``root`` if needed
+    (None: ``<cache folder>/datasets``).
     """
     import tomllib
 
     from .. import datasets as D
+    from .. import paths
     from .simulated import recordings_from_dataset
 
     path, _, name = train.partition(".toml:")
     p = Path(path + ".toml" if name else train)
+    if not name and not p.exists() and train in paths.builtin_configs():
+        p = paths.builtin_configs()[train]
     if p.is_dir():
         ds = D.Dataset.open(p)
     elif p.suffix == ".toml":
@@ -208,7 +212,7 @@ def _training_recordings(train: str, root: str):
             spec = D.DatasetSpec(name=name, **tables[name])
         else:
             spec = D.load_spec(p)
-        ds = D.Dataset.open(D.build(spec, root))
+        ds = D.Dataset.open(D.build(spec, paths.DEFAULT_CACHE if root is None else root))
     else:
         raise ValueError(f"--train {train!r}: needs a dataset spec or benchmark config (.toml) or a built "
                          "dataset folder")

@@ -192,7 +192,9 @@ def test_metrics_against_sklearn():
 
 def test_bad_configs_fail_at_once_naming_the_key(tmp_path):
     good = (tmp_path / "good.toml")
-    base = Path("experiments/quick.toml").read_text()
+    from gearbench import paths
+
+    base = paths.builtin_configs()["quick"].read_text()
     good.write_text(base)
     load_config(good)
     cases = {

@@ -237,8 +237,9 @@ def test_a_record_whose_units_disagree_with_its_folds_is_refused(fake, tmp_path)
 
 # -- paths, ownership, locks ----------------------------------------------------------------------------
 @pytest.mark.parametrize(("results", "match"), [
-    ("", "is empty"), ("   ", "is empty"), (".", "current folder itself"), ("../../outside", r"leaves the current"),
-    ("a/../../b", "leaves the current"), ("a\\u0000b", "NUL character")])
+    ("", "is empty"), ("   ", "is empty"), (".", "config file's folder itself"),
+    ("../../outside", r"leaves the config file's folder"), ("a/../../b", "leaves the config file's folder"),
+    ("a\\u0000b", "NUL character")])
 def test_bad_results_paths_are_refused_naming_the_key(tmp_path, results, match):
     cfg = tmp_path / "c.toml"
     cfg.write_text(TINY_RUN.format(name="c", seeds="[0]", results=results, root=tmp_path / "data",

@@ -42,8 +42,8 @@ def test_every_test_the_readme_cites_exists():
 
 
 def test_readme_describes_the_quick_benchmark_it_runs():
-    """The sentence about the first command states the facts of experiments/quick.toml."""
-    cfg = tomllib.loads((ROOT / "experiments" / "quick.toml").read_text())
+    """The sentence about the first command states the facts of the built-in quick config."""
+    cfg = tomllib.loads((ROOT / "gearbench" / "configs" / "quick.toml").read_text())
     ds = cfg["datasets"]["quick"]
     top = (ROOT / "README.md").read_text().split("<!-- BEGIN docs/quick_output.txt -->")[0]
     top = " ".join(top.split())

@@ -4,11 +4,16 @@
   caller names no folder: datasets, feature banks, the results of a built-in config.  It is
   ``$GEARBENCH_CACHE_DIR`` when that is set, else the platform's user cache folder
   (``~/.cache/gearbench`` on Linux, from :mod:`platformdirs`); never the current folder by surprise.
-* :func:`shipped` — a file of the package's own data (``gearbench/data/...``: FEM reference tables, the
-  learned maintenance policy), read through :mod:`importlib.resources`, so it is found the same way
-  from a checkout, an editable install or a wheel.
+  Layout: ``datasets/`` (one folder per dataset spec hash), ``envs/`` (feature banks of the environments),
+  ``results/<name>/`` (a built-in config's results).  A parameter whose default is :data:`DEFAULT_CACHE`
+  resolves it with :func:`cache_or` (``cache_or(cache_dir, "envs")``).
+* :func:`data_dir` / :func:`shipped` — a folder / a file of the package's own data (``gearbench/data/...``:
+  FEM reference tables, the learned maintenance policies, the feature bank of the default environments),
+  read through :mod:`importlib.resources`, so it is found the same way from a checkout, an editable
+  install or a wheel.
 * :func:`builtin_configs` / :func:`resolve_config` — the benchmark configs shipped with the package
-  (``gearbench/configs/*.toml``), so ``gearbench run quick`` works from any folder.
+  (``gearbench/configs/*.toml``), so ``gearbench run quick`` works from any folder; their relative folders
+  resolve against the cache folder (:class:`gearbench.bench.config.BenchmarkConfig`).
 """
 
 from __future__ import annotations

@@ -91,34 +91,13 @@ def integrate_field___M__(params, coef, breakpoints, n_cells, cell0s, phi, omega
         raise ValueError("integrate_field___M__: the arrays do not have the sizes of model __NAME__")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
-    work = np.empty(10 * m + __NP__)
-    y = work[0:m]
-    yn = work[m:2 * m]
-    k1 = work[2 * m:3 * m]
-    k2 = work[3 * m:4 * m]
-    k3 = work[4 * m:5 * m]
-    k4 = work[5 * m:6 * m]
-    k5 = work[6 * m:7 * m]
-    k6 = work[7 * m:8 * m]
-    k7 = work[8 * m:9 * m]
-    tmp = work[9 * m:10 * m]
-    p = work[10 * m:]
-    for i in range(__NP__):
-        p[i] = params[i]
-    for i in range(m):
-        y[i] = y0[i]
+__WORK__
     cs = np.array([0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 0.5])
     stage = np.empty((7, 7))
     h_nom = dt / n_sub
     ns = store_idx.shape[0]
     psi = phi[0]
-    rev = math.floor(psi / two_pi)
-    a = psi - rev * two_pi
-    seg = 0
-    while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
-        seg += 1
-    phi0 = breakpoints[seg] + rev * two_pi
-    phi1 = breakpoints[seg + 1] + rev * two_pi
+__SEGMENT__
     scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
     c0 = cell0s[seg]
     nc = n_cells[seg]

@@ -89,6 +89,8 @@ def integrate_field_m6dof(params, coef, breakpoints, n_cells, cell0s, phi, omega
         raise ValueError("integrate_field_m6dof: the arrays do not have the sizes of model 6dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
     work = np.empty(10 * m + 27)
     y = work[0:m]
     yn = work[m:2 * m]
@@ -297,6 +299,8 @@ def integrate_field_m8dof(params, coef, breakpoints, n_cells, cell0s, phi, omega
         raise ValueError("integrate_field_m8dof: the arrays do not have the sizes of model 8dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
     work = np.empty(10 * m + 47)
     y = work[0:m]
     yn = work[m:2 * m]
@@ -500,6 +504,8 @@ def integrate_field_m8_to_6dof(params, coef, breakpoints, n_cells, cell0s, phi, 
         raise ValueError("integrate_field_m8_to_6dof: the arrays do not have the sizes of model 8to6dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
     work = np.empty(10 * m + 41)
     y = work[0:m]
     yn = work[m:2 * m]
@@ -716,6 +722,8 @@ def integrate_field_m12dof(params, coef, breakpoints, n_cells, cell0s, phi, omeg
         raise ValueError("integrate_field_m12dof: the arrays do not have the sizes of model 12dof")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
+    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
     work = np.empty(10 * m + 75)
     y = work[0:m]
     yn = work[m:2 * m]

@@ -81,6 +81,38 @@ def lookup(coef, cell0, ncell, x):
              + coef[k, 1, 3]) * r + coef[k, 0, 3])
 
 
+#: template fragments shared by the integrator templates (here and in :mod:`._field_kernels`):
+#: ``__WORK__`` the work buffers and the copies of p and y0, ``__SEGMENT__`` the segment of the lookup
+#: angle ``psi`` (right-continuous) and its ends phi0, phi1 in the current revolution
+FRAGMENTS = {
+    "__WORK__": """    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
+    # LLVM then sees that they do not overlap and keeps values in registers across the stores
+    work = np.empty(10 * m + __NP__)
+    y = work[0:m]
+    yn = work[m:2 * m]
+    k1 = work[2 * m:3 * m]
+    k2 = work[3 * m:4 * m]
+    k3 = work[4 * m:5 * m]
+    k4 = work[5 * m:6 * m]
+    k5 = work[6 * m:7 * m]
+    k6 = work[7 * m:8 * m]
+    k7 = work[8 * m:9 * m]
+    tmp = work[9 * m:10 * m]
+    p = work[10 * m:]
+    for i in range(__NP__):
+        p[i] = params[i]
+    for i in range(m):
+        y[i] = y0[i]""",
+    "__SEGMENT__": """    rev = math.floor(psi / two_pi)
+    a = psi - rev * two_pi
+    seg = 0
+    while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
+        seg += 1
+    phi0 = breakpoints[seg] + rev * two_pi
+    phi1 = breakpoints[seg + 1] + rev * two_pi""",
+}
+
+
 #: the integrator; ``__M__`` is replaced by the model's identifier, ``__RHS__`` by its right-hand side,
 #: ``__N__`` by its number of DOFs, ``__NP__`` by the length of its coefficient vector
 TEMPLATE = '''
@@ -103,24 +135,7 @@ def integrate_case___M__(params, coef, breakpoints, n_cells, cell0s, omega, fb, 
         raise ValueError("integrate_case___M__: the arrays do not have the sizes of model __NAME__")
     n_seg = n_cells.shape[0]
     two_pi = breakpoints[n_seg]
-    # the work vectors and a copy of the coefficients p are pieces of one buffer of constant size:
-    # LLVM then sees that they do not overlap and keeps values in registers across the stores
-    work = np.empty(10 * m + __NP__)
-    y = work[0:m]
-    yn = work[m:2 * m]
-    k1 = work[2 * m:3 * m]
-    k2 = work[3 * m:4 * m]
-    k3 = work[4 * m:5 * m]
-    k4 = work[5 * m:6 * m]
-    k5 = work[6 * m:7 * m]
-    k6 = work[7 * m:8 * m]
-    k7 = work[8 * m:9 * m]
-    tmp = work[9 * m:10 * m]
-    p = work[10 * m:]
-    for i in range(__NP__):
-        p[i] = params[i]
-    for i in range(m):
-        y[i] = y0[i]
+__WORK__
     # (Km, f0, f1, f2) at the start of a segment (row), at the stages of a step (row2 ... row6)
     row = row2 = row3 = row4 = row5 = row6 = (0.0, 0.0, 0.0, 0.0)
     ysave = y0.copy()
@@ -130,13 +145,7 @@ def integrate_case___M__(params, coef, breakpoints, n_cells, cell0s, omega, fb, 
     ns = store_idx.shape[0]
     # segment of the lookup angle at t = 0 (right-continuous)
     psi = fb * y[ithp]
-    rev = math.floor(psi / two_pi)
-    a = psi - rev * two_pi
-    seg = 0
-    while seg < n_seg - 1 and breakpoints[seg + 1] <= a:
-        seg += 1
-    phi0 = breakpoints[seg] + rev * two_pi
-    phi1 = breakpoints[seg + 1] + rev * two_pi
+__SEGMENT__
     t1 = phi1 / omega          # the time of phi1 with fb = 0
     scale = n_cells[seg] / (breakpoints[seg + 1] - breakpoints[seg])
     c0 = cell0s[seg]

@@ -26,8 +26,12 @@ import gearbench as gb
 from gearbench._io import write_text
 from gearbench.fem import reference as R
 from gearbench.plotting import save, subplots
+from gearbench.stiffness import FINE_GRID
 from gearbench.stiffness.mesh import DEFAULT_METHOD
 from gearbench.stiffness.pair import pair_terms
+
+#: the potential-energy method 1 at the fine grid: the basis of the PEM/FEM comparisons
+PEM_FINE = FINE_GRID.replace(method=1)
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "fem"
 ROOTS = ("parallel", "base", "trochoid")
@@ -57,7 +61,7 @@ def healthy_tables(name, data, out):
     errs = {}
     for rm, th, uf in itertools.product(ROOTS, ANGLES, DISTANCES):
         sysv = variant(system, root_model=rm, fillet_angle=th, fillet_distance=uf)
-        k = 1 / pair_terms(sysv, s)["pair"][0]
+        k = 1 / pair_terms(sysv, s, settings=PEM_FINE)["pair"][0]
         errs[(rm, th, uf)] = (k / k_fem - 1) * 100
     default = (system.root_model, system.fillet_angle, system.fillet_distance)
     out.append(f"\n#### Set {name}, healthy: single-pair stiffness, FEM (plane strain) and the error of each PEM "
@@ -98,7 +102,7 @@ def fem_reference_changes(name, start):
 def model_change(system, s, crack, method):
     """Change of the pair stiffness (%) of ``crack`` under ``method`` (NaN where the method refuses the crack)."""
     try:
-        c = pair_terms(system, s, [None, crack], method=method)["pair"]
+        c = pair_terms(system, s, [None, crack], method=method, settings=FINE_GRID)["pair"]
     except ValueError:
         return np.full(s.size, np.nan)
     return (c[0] / c[1] - 1) * 100
@@ -177,8 +181,8 @@ def healthy_terms(name, out):
            "tooth_g": hg["compliance"], "local_g": hg["contact_compliance"] - hg["compliance"],
            "pair": fem_pair(data)}
     fem["local"] = fem["local_p"] + fem["local_g"] + (fem["pair"] - hp["contact_compliance"] - hg["contact_compliance"])
-    d = pair_terms(system, s, method=DEFAULT_METHOD)
-    pem = pair_terms(system, s, method=1)
+    d = pair_terms(system, s, method=DEFAULT_METHOD, settings=FINE_GRID)
+    pem = pair_terms(system, s, method=1, settings=FINE_GRID)
     mine = {"tooth_p": d["tooth_p"], "local_p": d["local_p"], "tooth_g": d["tooth_g"], "local_g": d["local_g"],
             "pair": d["pair"][0], "local": d["local_p"] + d["local_g"] + d["gap"]}
     theirs = {"tooth_p": pem["tooth_p"][0] + pem["fillet_p"], "tooth_g": pem["tooth_g"] + pem["fillet_g"],
@@ -267,8 +271,8 @@ def table4(out):
             row = []
             for c, d in cases.items():
                 crack = None if d == 0 else gb.Crack(d * 1e-3)
-                cp = pair_terms(sy, [s_last], [crack], method=m)["pair"][0, 0]
-                ch = pair_terms(sy, [s_other], method=m)["pair"][0, 0]
+                cp = pair_terms(sy, [s_last], [crack], method=m, settings=FINE_GRID)["pair"][0, 0]
+                ch = pair_terms(sy, [s_other], method=m, settings=FINE_GRID)["pair"][0, 0]
                 k = 1 / cp + 1 / ch
                 kf = fem_k(d, s_last) + fem_k(0.0, s_other)
                 km[(start, m, c)] = k
@@ -295,7 +299,7 @@ def plot_km(path, depths_mm=(0.4, 0.8, 1.4, 2.0)):
     cracks = [None] + [gb.Crack(d * 1e-3) for d in depths_mm]
     fig, axes = subplots(2, 2, figsize=(12, 7), sharex=True)
     styles = {DEFAULT_METHOD: ("k-", 2.0), 1: ("b--", 1.2), 2: ("g:", 1.4), 3: ("m-.", 1.2)}
-    mss = {m: gb.mesh_stiffness(system, cracks, method=m) for m in styles}
+    mss = {m: gb.mesh_stiffness(system, cracks, FINE_GRID, method=m) for m in styles}
     tm = system.pair.mesh_angle
     for k, (ax, d) in enumerate(zip(axes.ravel(), depths_mm, strict=True)):
         for m, (st, lw) in styles.items():
@@ -325,7 +329,7 @@ def plot(sets, path):
         system = gb.presets.get(name)
         for rm, th, uf in [("parallel", "base", "crossing"), default, ("base", "root", "crossing")]:
             sysv = variant(system, root_model=rm, fillet_angle=th, fillet_distance=uf)
-            k = 1 / pair_terms(sysv, s)["pair"][0]
+            k = 1 / pair_terms(sysv, s, settings=PEM_FINE)["pair"][0]
             lab = f"PEM {label(rm, th, uf)}" + (" (default)" if (rm, th, uf) == default else "")
             ax.plot(s * 1e3, k / 1e8, "--", lw=1.3, label=lab)
         ax.set_xlabel("line-of-action coordinate s (mm)")
@@ -357,9 +361,9 @@ def bore_variant(out):
         cg = tooth_compliance(sy, "gear", s, mesh=reference_mesh()).contact_compliance
         mat = sy.material
         k_fem = 1 / (cp + cg + (1 - mat.poisson_ratio ** 2) / (math.pi * mat.youngs_modulus * pair.pinion.face_width))
-        e_def = np.abs(1 / pair_terms(sy, s)["pair"][0] / k_fem - 1).max() * 100
+        e_def = np.abs(1 / pair_terms(sy, s, settings=PEM_FINE)["pair"][0] / k_fem - 1).max() * 100
         old = sy.with_(root_model="parallel", fillet_angle="base", fillet_distance="crossing")
-        e_old = np.abs(1 / pair_terms(old, s)["pair"][0] / k_fem - 1).max() * 100
+        e_old = np.abs(1 / pair_terms(old, s, settings=PEM_FINE)["pair"][0] / k_fem - 1).max() * 100
         out.append(f"| {bore * 1e3:g} mm | {k_fem.min() / 1e8:.3f}–{k_fem.max() / 1e8:.3f} | {e_def:.1f} % "
                    f"| {e_old:.1f} % |")
 

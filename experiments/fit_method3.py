@@ -27,6 +27,7 @@ import gearbench as gb
 from gearbench._io import write_json
 from gearbench.fem import reference as R
 from gearbench.plotting import save, subplots
+from gearbench.stiffness import FINE_GRID
 from gearbench.stiffness.pair import pair_terms
 from gearbench.stiffness.tooth import METHOD3_CALIBRATED_EXPONENT
 
@@ -43,7 +44,7 @@ def fem_change(data, d):
 
 
 def pem_change(system, s, d, method, exponent):
-    c = pair_terms(system, s, [None, gb.Crack(d * 1e-3)], method=method, method3_exponent=exponent)["pair"]
+    c = pair_terms(system, s, [None, gb.Crack(d * 1e-3)], FINE_GRID, method=method, method3_exponent=exponent)["pair"]
     return (c[0] / c[1] - 1) * 100
 
 

@@ -23,6 +23,7 @@ import numpy as np
 import gearbench as gb
 from gearbench import Crack
 from gearbench import crack as C
+from gearbench.stiffness import FINE_GRID
 from gearbench.stiffness import tooth as tooth_mod
 
 
@@ -40,7 +41,7 @@ def segments(ms, case):
 def main() -> int:
     a = gb.presets.get("A")
     print("== healthy set A (seed: double 3.55-3.68e8, single 1.99-2.02e8 N/m) ==")
-    m = gb.mesh_stiffness(a, None)
+    m = gb.mesh_stiffness(a, None, FINE_GRID)
     sz, dz = m.single_zone(), m.double_zone()
     print(f"double zone {dz.min() / 1e8:.3f}-{dz.max() / 1e8:.3f}e8  ({(dz.min() / 3.55 / 1e8 - 1) * 100:+.1f} % "
           f"/ {(dz.max() / 3.68 / 1e8 - 1) * 100:+.1f} %)")
@@ -48,7 +49,7 @@ def main() -> int:
           f"/ {(sz.max() / 2.02 / 1e8 - 1) * 100:+.1f} %)")
 
     print("\n== depth_and_length case 20 (seed segment values 3.57 3.31 1.77 1.56 3.12 2.87e8, -21.6 %) ==")
-    dl = gb.mesh_stiffness(a, [None, C.paper2_cases("depth_and_length")[19]])
+    dl = gb.mesh_stiffness(a, [None, C.paper2_cases("depth_and_length")[19]], FINE_GRID)
     print("ours  segment values (1e8):", " ".join(f"{x / 1e8:.2f}" for x in segments(dl, 1)))
     print("ours  healthy same points :", " ".join(f"{x / 1e8:.2f}" for x in segments(dl, 0)))
     red = 100 * (1 - dl.km[1].min() / dl.single_zone(0).min())
@@ -57,20 +58,20 @@ def main() -> int:
     print("\n== Paper II Table 3: single tooth pair, larger gear driving, method 1 (seed code 1.57 / 1.52 / 1.38e8) ==")
     cr = [None, Crack(0.3e-3, math.radians(33)), Crack(0.66e-3, math.radians(70))]
     # the 33° crack lies outside the FEM table's angles (65-75°): this comparison runs the seed's method 1
-    g = gb.mesh_stiffness(a, cr, driver="gear", method=1)
+    g = gb.mesh_stiffness(a, cr, FINE_GRID, driver="gear", method=1)
     kp = g.terms["pair"]
     seed = [1.57, 1.52, 1.38]
     print(f"{'case':24s} {'seed':>6} {'min':>6} {'mean':>6} {'max':>6} {'mean/healthy':>13} {'seed ratio':>10}")
     for c, name in enumerate(["healthy", "0.3 mm at 33 deg", "0.66 mm at 70 deg"]):
         print(f"{name:24s} {seed[c]:6.2f} {kp[c].min() / 1e8:6.2f} {kp[c].mean() / 1e8:6.2f} {kp[c].max() / 1e8:6.2f} "
               f"{kp[c].mean() / kp[0].mean():13.3f} {seed[c] / seed[0]:10.3f}")
-    gp = gb.mesh_stiffness(a, cr, method=1)
+    gp = gb.mesh_stiffness(a, cr, FINE_GRID, method=1)
     print("same pair stiffness with the pinion driving (mean, method 1):",
           " ".join(f"{x.mean() / 1e8:.3f}" for x in gp.terms["pair"]))
 
     print("\n== Paper III Table 4 layout: Km of each method against the healthy tooth ==")
     abcd = C.series("paper3_ABCD")
-    res = {k: gb.mesh_stiffness(a, abcd, method=k) for k in (1, 2, 3)}
+    res = {k: gb.mesh_stiffness(a, abcd, FINE_GRID, method=k) for k in (1, 2, 3)}
     w = res[1].cracked_window()
     j_last = np.flatnonzero(w)[-1]
     print("(a) change of Km against the healthy tooth at the last point of the cracked tooth's engagement")
@@ -102,7 +103,7 @@ def main() -> int:
                     lambda self, exponent=None, f=f: (np.linspace(0, 1, 2049), f(np.linspace(0, 1, 2049))))
             else:
                 tooth_mod.ToothBeam.profile_shape = orig
-            m3 = gb.mesh_stiffness(a, abcd, method=3)
+            m3 = gb.mesh_stiffness(a, abcd, FINE_GRID, method=3)
             r = m3.km[:, w] / res[1].km[:, w] - 1
             jj = np.argmin(res[1].km[3, w] / res[1].km[0, w])
             print(f"{name:32s} D vs method 1: most-affected {r[3, jj] * 100:+.2f} %, max {r[3].max() * 100:+.2f} %;"

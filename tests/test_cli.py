@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from gearbench.cli import COMMANDS, main
+from gearbench.stiffness import FINE_GRID
 
 ROOT = Path(__file__).resolve().parents[1]
 #: third-party packages that take tenths of seconds to import: `gearbench --help` loads none
@@ -319,7 +320,7 @@ def test_stiffness_json_and_figures(tmp_path, capsys):
     rows = {r["case"]: r for r in out["rows"]}
     system = presets.get("A")
     c20 = paper2_cases("depth_and_length")[19]
-    ms = mesh_stiffness(system, [None, c20], points_per_mesh=20)
+    ms = mesh_stiffness(system, [None, c20], FINE_GRID, points_per_mesh=20)
     win = ms.cracked_window()
     assert rows[1]["reduction_pct"] == 0.0
     assert rows[20]["reduction_pct"] == pytest.approx(100 * (1 - ms.km[1, win].min() / ms.km[0, win].min()),

@@ -34,6 +34,7 @@ from gearbench.dynamics import (
 from gearbench.dynamics.models import MODELS
 from gearbench.dynamics.simulate import auto_substeps, integrate, representative_case
 from gearbench.signals import add_noise
+from gearbench.stiffness import FINE_GRID
 from gearbench.testing import dop853_reference as oracle
 
 S = gb.SimulationSettings
@@ -423,7 +424,7 @@ def test_proportional_mesh_damping_used_for_set_b():
     m = assemble(B, "8dof")
     assert m.cm_const == 0.0
     assert m.cm_sqrt > 0
-    ms = gb.mesh_stiffness(B, None)
+    ms = gb.mesh_stiffness(B, None, FINE_GRID)
     c_double, c_single = m.mesh_damping(ms.double_zone().mean()), m.mesh_damping(ms.single_zone().mean())
     assert c_double / c_single == pytest.approx(1147.0 / 869.0, rel=0.05)
     assert c_double == pytest.approx(1147.0, rel=0.10)

@@ -200,7 +200,7 @@ def test_bank_key_follows_simulator_and_features_versions(monkeypatch, cache):
     spec = measurement.FeatureBank.spec(env.system, env.growth, env.settings, env.speeds_rpm, env.loads,
                                         env.n_depths, env.n_draws, env.features, env.bank_seed)
     key = measurement.FeatureBank.key_of(spec)
-    assert spec["simulation_digest"] == env.settings.simulation().digest()
+    assert spec["simulation_digest"] == env.settings.simulation.digest()
     monkeypatch.setattr(features_mod, "FEATURES_VERSION", "999")
     spec2 = measurement.FeatureBank.spec(env.system, env.growth, env.settings, env.speeds_rpm, env.loads,
                                          env.n_depths, env.n_draws, env.features, env.bank_seed)

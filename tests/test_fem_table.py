@@ -18,6 +18,7 @@ import pytest
 
 import gearbench as gb
 from gearbench.fem import reference as R
+from gearbench.stiffness import FINE_GRID
 from gearbench.stiffness.fem_table import crack_increase, load_table
 from gearbench.stiffness.pair import pair_terms
 
@@ -34,7 +35,7 @@ def _fem_change(name, start, d):
 
 
 def _model_change(system, s, crack):
-    c = pair_terms(system, s, [None, crack], method="fem")["pair"]
+    c = pair_terms(system, s, [None, crack], FINE_GRID, method="fem")["pair"]
     return (c[0] / c[1] - 1) * 100
 
 
@@ -93,7 +94,7 @@ def test_every_healthy_term_matches_the_fem_split(name):
     data = R.load(f"set_{name}")
     s = np.asarray(data["cases"][0]["s"])
     hp, hg = R.case(data, "pinion"), R.case(data, "gear")
-    got = pair_terms(gb.presets.get(name), s, method="fem")
+    got = pair_terms(gb.presets.get(name), s, settings=FINE_GRID, method="fem")
     np.testing.assert_allclose(got["pair"][0], R.pair_compliance(data), rtol=0.01)
     np.testing.assert_allclose(got["tooth_p"], hp["compliance"], rtol=0.05)
     np.testing.assert_allclose(got["tooth_g"], hg["compliance"], rtol=0.05)
@@ -125,7 +126,7 @@ def test_km_falls_monotonically_with_depth():
     a = gb.presets.get("A")
     s = np.asarray(R.load("set_A")["cases"][0]["s"])
     depths = np.linspace(0.0, 2.7e-3, 55)
-    c = pair_terms(a, s, [gb.Crack(float(d)) if d > 0 else None for d in depths], method="fem")["pair"]
+    c = pair_terms(a, s, [gb.Crack(float(d)) if d > 0 else None for d in depths], FINE_GRID, method="fem")["pair"]
     assert np.all(np.diff(c, axis=0) >= -1e-9 * c[:-1])
 
 
@@ -134,15 +135,17 @@ def test_out_of_table_requests_are_refused():
     the value and the allowed range; never an extrapolation."""
     a = gb.presets.get("A")
     with pytest.raises(ValueError, match=r"depth = .* allowed range"):
-        gb.mesh_stiffness(a, gb.Crack(2.9e-3), points_per_mesh=20)
+        gb.mesh_stiffness(a, gb.Crack(2.9e-3), FINE_GRID, points_per_mesh=20)
     with pytest.raises(ValueError, match="crack angle = 50 deg is outside the allowed range"):
-        gb.mesh_stiffness(a, gb.Crack(1e-3, math.radians(50.0)), points_per_mesh=20)
+        gb.mesh_stiffness(a, gb.Crack(1e-3, math.radians(50.0)), FINE_GRID, points_per_mesh=20)
     with pytest.raises(ValueError, match="start tangent = 40 deg is outside the allowed range"):
-        gb.mesh_stiffness(a.with_(crack_start=math.radians(40.0)), gb.Crack(1e-3), points_per_mesh=20)
+        gb.mesh_stiffness(a.with_(crack_start=math.radians(40.0)), gb.Crack(1e-3), FINE_GRID,
+                          points_per_mesh=20)
     with pytest.raises(ValueError, match="base-circle table"):
-        gb.mesh_stiffness(a.with_(crack_start="base"), gb.Crack(1e-3, math.radians(72.0)), points_per_mesh=20)
+        gb.mesh_stiffness(a.with_(crack_start="base"), gb.Crack(1e-3, math.radians(72.0)), FINE_GRID,
+                          points_per_mesh=20)
     from dataclasses import replace
 
     other = a.with_(pair=replace(a.pair, pinion=replace(a.pinion, bore_radius=9e-3)))
     with pytest.raises(ValueError, match="tabulated preset"):
-        gb.mesh_stiffness(other, None, points_per_mesh=20)
+        gb.mesh_stiffness(other, None, FINE_GRID, points_per_mesh=20)

@@ -10,7 +10,7 @@ import pytest
 
 import gearbench as gb
 from gearbench.crack import paper2_cases
-from gearbench.stiffness import MeshGrid, spline
+from gearbench.stiffness import FINE_GRID, MeshGrid, spline
 from gearbench.stiffness.mesh import pitch_phase
 
 A = gb.presets.get("A")
@@ -37,7 +37,7 @@ def test_nodes_are_exact_one_sided_values():
     """A breakpoint node appears twice: at an entry the right node has one pair more, whose stiffness
     is the pair stiffness at phase 0; Km there equals a direct evaluation of the pairs in contact
     (no snapping to a grid)."""
-    ms = gb.mesh_stiffness(A, None, points_per_mesh=25)
+    ms = gb.mesh_stiffness(A, None, FINE_GRID, points_per_mesh=25)
     g = ms.grid
     entry = g.node0[g.cycle_segments]              # first node of cycle 1: tooth 1 enters
     left = entry - 1
@@ -75,8 +75,8 @@ def test_km_between_breakpoints_is_converged_at_25_points_per_mesh(method, tol):
     the nodes of an 800-points grid (on the same side of each breakpoint), relative; tolerances 10x the
     achieved 1.7e-8 (method 1) and 1.4e-7 (method 3, whose limiting curve is less smooth in the contact
     position); the linear interpolation of the old grid was off by up to 0.74 cell at the steps."""
-    lo = gb.mesh_stiffness(A, CASE20, method=method, points_per_mesh=25)
-    hi = gb.mesh_stiffness(A, CASE20, method=method, points_per_mesh=800)
+    lo = gb.mesh_stiffness(A, CASE20, FINE_GRID, method=method, points_per_mesh=25)
+    hi = gb.mesh_stiffness(A, CASE20, FINE_GRID, method=method, points_per_mesh=800)
     seg = lo.grid.segment_of(hi.angle)
     at_end = hi.grid.local == hi.grid.n_cells[hi.grid.segment]          # left-side nodes of a breakpoint
     seg = np.where(at_end, (seg - 1) % lo.grid.n_segments, seg)
@@ -85,7 +85,7 @@ def test_km_between_breakpoints_is_converged_at_25_points_per_mesh(method, tol):
 
 
 def test_km_at_is_right_continuous():
-    ms = gb.mesh_stiffness(A, None, points_per_mesh=25)
+    ms = gb.mesh_stiffness(A, None, FINE_GRID, points_per_mesh=25)
     g = ms.grid
     bp = g.breakpoints[g.cycle_segments]            # entry of tooth 1
     after, before = ms.km_at([bp, bp - 1e-12])

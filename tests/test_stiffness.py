@@ -7,7 +7,7 @@ import pytest
 import gearbench as gb
 from gearbench import Crack
 from gearbench import crack as C
-from gearbench.stiffness import ToothBeam, fillet_compliance, hertz_compliance
+from gearbench.stiffness import FINE_GRID, ToothBeam, fillet_compliance, hertz_compliance
 from gearbench.stiffness.tooth import tooth_terms
 from gearbench.testing import XFormTooth, angle_form_healthy
 
@@ -19,11 +19,11 @@ G = SYS_A.material.shear_modulus
 @pytest.fixture(scope="module")
 def paper2():
     """Km of the three Paper II scenarios (method 1) and the ABCD cases with the three methods."""
-    out = {sc: gb.mesh_stiffness(SYS_A, C.paper2_cases(sc)) for sc in
+    out = {sc: gb.mesh_stiffness(SYS_A, C.paper2_cases(sc), FINE_GRID) for sc in
            ("uniform", "parabolic_depth", "depth_and_length", "parabolic_length")}
     abcd = C.series("paper3_ABCD")
     for m in (1, 2, 3):
-        out[f"m{m}"] = gb.mesh_stiffness(SYS_A, abcd, method=m)
+        out[f"m{m}"] = gb.mesh_stiffness(SYS_A, abcd, FINE_GRID, method=m)
     return out
 
 
@@ -185,14 +185,14 @@ def test_methods_of_paper3(paper2):
 
 
 def test_healthy_is_identical_for_every_method():
-    a = [gb.mesh_stiffness(SYS_A, None, method=m, points_per_mesh=20).km for m in (1, 2, 3)]
+    a = [gb.mesh_stiffness(SYS_A, None, FINE_GRID, method=m, points_per_mesh=20).km for m in (1, 2, 3)]
     np.testing.assert_array_equal(a[0], a[1])
     np.testing.assert_array_equal(a[0], a[2])
 
 
 def test_method3_is_continuous_at_zero_depth():
-    k0 = gb.mesh_stiffness(SYS_A, None, method=3, points_per_mesh=20).km[0]
-    k = gb.mesh_stiffness(SYS_A, Crack(depth=1e-7), method=3, points_per_mesh=20).km[0]
+    k0 = gb.mesh_stiffness(SYS_A, None, FINE_GRID, method=3, points_per_mesh=20).km[0]
+    k = gb.mesh_stiffness(SYS_A, Crack(depth=1e-7), FINE_GRID, method=3, points_per_mesh=20).km[0]
     np.testing.assert_allclose(k, k0, rtol=1e-4)
 
 
@@ -200,7 +200,7 @@ def test_bad_input_to_mesh_stiffness():
     with pytest.raises(ValueError, match="method"):
         gb.mesh_stiffness(SYS_A, None, method=4)
     with pytest.raises(ValueError, match="depth"):
-        gb.mesh_stiffness(SYS_A, Crack(depth=3.0e-3))
+        gb.mesh_stiffness(SYS_A, Crack(depth=3.0e-3), FINE_GRID)
     with pytest.raises(ValueError, match="points_per_mesh"):
         gb.mesh_stiffness(SYS_A, None, points_per_mesh=2)
     with pytest.raises(TypeError, match="crack"):
@@ -209,9 +209,9 @@ def test_bad_input_to_mesh_stiffness():
 
 def test_set_b_and_root_models_give_finite_km():
     for sys_ in (gb.presets.get("B"), SYS_A.with_(root_model="base"), SYS_A.with_(root_model="parallel")):
-        m = gb.mesh_stiffness(sys_, Crack(depth=0.5e-3), points_per_mesh=20)
+        m = gb.mesh_stiffness(sys_, Crack(depth=0.5e-3), FINE_GRID, points_per_mesh=20)
         assert np.all(np.isfinite(m.km))
         assert np.all(m.km > 1e7)
-    m = gb.mesh_stiffness(SYS_A, None, points_per_mesh=20, driver="gear")
+    m = gb.mesh_stiffness(SYS_A, None, FINE_GRID, points_per_mesh=20, driver="gear")
     assert np.all(np.isfinite(m.km))
     assert replace(SYS_A.pair, driver="gear").driver == "gear"

@@ -23,6 +23,7 @@ import numpy as np
 
 import gearbench as gb
 from gearbench import crack as C
+from gearbench.stiffness import FINE_GRID
 from gearbench.stiffness.tooth import ToothBeam, crack_slices
 from gearbench.testing import XFormTooth
 
@@ -39,7 +40,7 @@ def main(argv=None):
     # both sides run that root model, so they do the same work and must agree to rounding
     system = gb.presets.get("A").with_(root_model="parallel")
     cases = C.paper2_cases(args.scenario)
-    gb.mesh_stiffness(system, cases[:2])  # JIT warm-up (compiled kernels are cached on disk)
+    gb.mesh_stiffness(system, cases[:2], FINE_GRID)  # JIT warm-up (compiled kernels are cached on disk)
     times = []
     for _ in range(args.repeats):
         t0 = time.perf_counter()
@@ -52,8 +53,8 @@ def main(argv=None):
     default = gb.presets.get("A")
     from gearbench.stiffness.mesh import DEFAULT_METHOD
 
-    gb.mesh_stiffness(default, cases[:2], method=DEFAULT_METHOD)
-    gb.mesh_stiffness(default, cases[:2], method=1)
+    gb.mesh_stiffness(default, cases[:2], FINE_GRID, method=DEFAULT_METHOD)
+    gb.mesh_stiffness(default, cases[:2], FINE_GRID, method=1)
     t_path = {}
     for m in (DEFAULT_METHOD, 1):
         tt = []

@@ -9,10 +9,10 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from .. import _settings as T
 from .. import crack as crack_mod
 from .. import presets
-from ..dynamics.settings import FS_RANGE, SNR_DB_RANGE, SimulationSettings
-from ..stiffness.mesh import DEFAULT_METHOD
+from ..dynamics.settings import SNR_DB_RANGE, SimulationSettings
 
 #: allowed pinion speeds of a dataset (rpm): presets.SPEED_RANGE (rad/s) in rpm
 SPEED_RANGE_RPM = tuple(w * 60.0 / (2 * math.pi) for w in presets.SPEED_RANGE)
@@ -152,8 +152,8 @@ class DatasetSpec(BaseModel):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
     version: int = Field(1, ge=1)
     preset: Literal["A", "B"] = "A"
-    model: Literal["6dof", "8dof", "8to6dof", "12dof"] = "6dof"
-    method: Literal[1, 2, 3, "fem"] = DEFAULT_METHOD
+    model: Literal[T.MODELS] = T.TABLE["model"].pydantic_field()
+    method: Literal[T.METHODS] = T.TABLE["method"].pydantic_field()
     scenarios: list[Literal["uniform", "parabolic_depth", "parabolic_length", "depth_and_length"]] = Field(
         min_length=1)
     depths_mm: list[float] = Field(min_length=2)
@@ -162,10 +162,10 @@ class DatasetSpec(BaseModel):
     snr_db: list[float] = Field(min_length=1)
     draws: int = Field(1, ge=1, le=1000)
     units: int = Field(6, ge=3, le=1000)
-    revolutions: int = Field(3, ge=1, le=100)
-    fs: float = Field(50e3, gt=FS_RANGE[0], le=FS_RANGE[1], allow_inf_nan=False)
-    points_per_mesh: int = Field(25, ge=10, le=1000)
-    n_slices: int = Field(10, ge=1, le=200)
+    revolutions: int = T.TABLE["dataset.revolutions"].pydantic_field()
+    fs: float = T.TABLE["dataset.fs"].pydantic_field()
+    points_per_mesh: int = T.TABLE["points_per_mesh"].pydantic_field()
+    n_slices: int = T.TABLE["n_slices"].pydantic_field()
     variability: Variability = Variability()
     seed: int = Field(0, ge=0)
     tier: Literal["ideal", "field"] = "ideal"

@@ -146,10 +146,9 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
     unit = make_unit(spec, unit_index)
     spr = spec.samples_per_revolution(speed)
     extra = 1 if spec.variability.random_phase else 0
-    ms = with_tooth_factors(mesh_stiffness(system, cracks, method=spec.method,
-                                           points_per_mesh=spec.points_per_mesh, n_slices=spec.n_slices),
-                            unit.tooth_factors)
-    records = simulate(system, cracks, spec.simulation_settings(), stiffness=ms, parallel=parallel)
+    settings = spec.simulation_settings()
+    ms = with_tooth_factors(mesh_stiffness(system, cracks, settings.stiffness), unit.tooth_factors)
+    records = simulate(system, cracks, settings, stiffness=ms, parallel=parallel)
     n_keep = spec.revolutions * spr
     rng = np.random.default_rng([spec.seed, 104729, shard])
     signals = np.empty((spec.records_per_shard, n_keep), dtype=np.float32)
@@ -194,10 +193,9 @@ def simulate_field_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True
     cfg = spec.field.config(spec.fs)
     spr = spec.samples_per_revolution(speed)
     extra = 1 if spec.variability.random_phase else 0
-    ms = with_tooth_factors(mesh_stiffness(system, cracks, method=spec.method,
-                                           points_per_mesh=spec.points_per_mesh, n_slices=spec.n_slices),
-                            unit.tooth_factors)
-    fr = pipeline.run(system, cracks, ms, spec.simulation_settings(), cfg,
+    settings = spec.simulation_settings()
+    ms = with_tooth_factors(mesh_stiffness(system, cracks, settings.stiffness), unit.tooth_factors)
+    fr = pipeline.run(system, cracks, ms, settings, cfg,
                       np.random.default_rng([spec.seed, 7927, unit_index]),
                       np.random.default_rng([spec.seed, 104743, shard]), parallel=parallel)
     n_win = spec.revolutions * spr

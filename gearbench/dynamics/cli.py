@@ -103,6 +103,7 @@ def register(subparsers) -> None:
     """Add the dynamics sub-commands to the ``gearbench`` command."""
     import argparse
 
+    from .. import _settings as T
     from ..crack import SCENARIOS
     from ..stiffness.mesh import DEFAULT_METHOD, parse_method
     from .models import MODELS
@@ -115,12 +116,12 @@ def register(subparsers) -> None:
     p.add_argument("--cases", default="1,12,20",
                    help="case numbers ('1,12,20', '1-5,20' or 'all'; 1-based) of the preset's case series "
                         "(gearbench.crack.case_series: Paper II for A, the Paper IV grid for B)")
-    p.add_argument("--model", default="6dof", choices=MODELS, help="dynamic model (degrees of freedom)")
-    p.add_argument("--revs", type=float, default=4.0, help="pinion revolutions (first dropped)")
-    p.add_argument("--fs", type=float, default=200e3, help="sampling rate (Hz)")
+    p.add_argument("--model", default=T.default("model"), choices=MODELS, help="dynamic model (degrees of freedom)")
+    p.add_argument("--revs", type=float, default=T.default("revolutions"), help="pinion revolutions (first dropped)")
+    p.add_argument("--fs", type=float, default=T.default("fs"), help="sampling rate (Hz)")
     p.add_argument("--snr", type=float, default=None, help="measurement noise SNR (dB)")
     p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
-    p.add_argument("--method", type=parse_method, default=DEFAULT_METHOD, choices=(1, 2, 3, "fem"),
+    p.add_argument("--method", type=parse_method, default=DEFAULT_METHOD, choices=T.METHODS,
                    help="cracked-tooth stiffness: fem (FEM table) or PEM method 1, 2, 3")
     p.add_argument("--out", default=None, help="write signals to this .npz")
     p.add_argument("--plot", default=None, metavar="DIR", help="write time/spectrum/residual PNGs")

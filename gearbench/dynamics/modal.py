@@ -22,7 +22,11 @@ import numpy as np
 
 from .. import _validate as v
 from ..presets import GearSystem
+from ..stiffness.settings import StiffnessSettings
 from .models import Model, assemble
+
+#: the grid of :func:`mean_km` (the mean of Km converges on a coarser grid than its curve)
+MEAN_KM_GRID = StiffnessSettings(points_per_mesh=50, n_slices=20)
 
 #: relative threshold under which an eigenvalue is the rigid-body mode
 _RIGID_TOL = 1e-6
@@ -54,10 +58,14 @@ def _model(system, model, gyroscopic=True, speed_p=None):
     return assemble(system, model, gyroscopic=gyroscopic, speed_p=speed_p)
 
 
-def mean_km(system: GearSystem, points_per_mesh: int = 50) -> float:
-    """Mean healthy mesh stiffness over one revolution (N/m)."""
+def mean_km(system: GearSystem, settings=None) -> float:
+    """Mean healthy mesh stiffness over one revolution (N/m).
+
+    ``settings``: the :class:`~gearbench.stiffness.StiffnessSettings` of the Km (None:
+    :data:`MEAN_KM_GRID`, a mean converges on a coarser grid than the curve).
+    """
     from ..stiffness import mesh_stiffness
-    return float(mesh_stiffness(system, None, points_per_mesh=points_per_mesh).km.mean())
+    return float(mesh_stiffness(system, None, MEAN_KM_GRID if settings is None else settings).km.mean())
 
 
 def modes(system: GearSystem, model="6dof", km: float | None = None, *, damped: bool = True,

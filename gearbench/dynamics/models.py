@@ -56,9 +56,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .._settings import MODELS
 from ..presets import GearSystem
-
-MODELS = ("6dof", "8dof", "8to6dof", "12dof")
 
 #: DOF names of each model, in state order
 DOFS = {

@@ -14,33 +14,37 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 
+from .. import _settings as T
 from .. import _validate as v
-from ..stiffness.mesh import DEFAULT_METHOD
+from ..stiffness.settings import FIELDS as STIFFNESS_FIELDS
+from ..stiffness.settings import StiffnessSettings
 from .models import check_model
 
 #: bump when the simulator's numbers change for the same settings (part of every cache key)
 SIMULATOR_VERSION = "6"
 
-INTEGRATORS = ("dp5", "rk4")
-ACCURACY_CHECKS = ("representative", "first", "all", "none")
-#: allowed output sampling rate (Hz)
-FS_RANGE = (0.0, 1.0e7)
-#: allowed measurement-noise SNR (dB), here and in the dataset specs
-SNR_DB_RANGE = (-20.0, 80.0)
-INITIAL_STATES = ("static", "zero")
+INTEGRATORS = T.INTEGRATORS
+ACCURACY_CHECKS = T.ACCURACY_CHECKS
+#: allowed output sampling rate (Hz): the settings table's row ``fs``
+FS_RANGE = T.bounds("fs")
+#: allowed measurement-noise SNR (dB), here and in the dataset specs: the settings table's row ``snr_db``
+SNR_DB_RANGE = T.bounds("snr_db")
+INITIAL_STATES = T.INITIAL_STATES
 
 
-def _boolean(name: str, value) -> bool:
-    if not isinstance(value, bool):
-        raise TypeError(f"{name} must be True or False, got {type(value).__name__} {value!r}")
-    return value
+def _f(name: str):
+    return T.TABLE[name].dataclass_field()
 
 
 @dataclass(frozen=True)
 class SimulationSettings:
     """Numerical and modelling choices of one simulation (validated on construction).
+
+    One flat object; the defaults, bounds and units of its fields are the rows of the settings table
+    (:data:`gearbench._settings.TABLE`), and :attr:`stiffness` is its stiffness part, the argument of
+    :func:`gearbench.mesh_stiffness`.
 
     Parameters
     ----------
@@ -56,7 +60,7 @@ class SimulationSettings:
         Cracked-tooth stiffness: a thickness-reduction method of Paper III, or ``"fem"``, the tooth
         compliances tabulated from our FEM (the default, :data:`gearbench.stiffness.mesh.DEFAULT_METHOD`).
     points_per_mesh, n_slices : int
-        Mesh-stiffness grid (see :func:`gearbench.mesh_stiffness`; the defaults come from
+        Mesh-stiffness grid (see :class:`gearbench.stiffness.StiffnessSettings`; the defaults come from
         ``experiments/convergence.py``).
     integrator : {"dp5", "rk4"}
         Fixed-step Dormand–Prince 5 or classical RK4.
@@ -83,51 +87,36 @@ class SimulationSettings:
         samples per revolution (else ignored).
     """
 
-    model: str = "6dof"
-    revolutions: float = 4.0
-    fs: float = 200e3
-    drop_revolutions: float = 1.0
-    method: int | str = DEFAULT_METHOD
-    points_per_mesh: int = 25
-    n_slices: int = 10
-    integrator: str = "dp5"
-    substeps: int | None = None
-    rtol: float = 5e-4
-    accuracy_check: str = "representative"
-    gyroscopic: bool = True
-    angle_feedback: bool = False
-    initial: str = "static"
-    km_constant: float | None = None
-    steady_state_tol: float | None = 1e-9
+    model: str = _f("model")
+    revolutions: float = _f("revolutions")
+    fs: float = _f("fs")
+    drop_revolutions: float = _f("drop_revolutions")
+    method: int | str = _f("method")
+    points_per_mesh: int = _f("points_per_mesh")
+    n_slices: int = _f("n_slices")
+    integrator: str = _f("integrator")
+    substeps: int | None = _f("substeps")
+    rtol: float = _f("rtol")
+    accuracy_check: str = _f("accuracy_check")
+    gyroscopic: bool = _f("gyroscopic")
+    angle_feedback: bool = _f("angle_feedback")
+    initial: str = _f("initial")
+    km_constant: float | None = _f("km_constant")
+    steady_state_tol: float | None = _f("steady_state_tol")
 
     def __post_init__(self):
-        set_ = object.__setattr__
         if not isinstance(self.model, str):
             raise TypeError(f"model must be a string, got {type(self.model).__name__} {self.model!r}")
         check_model(self.model)
-        set_(self, "revolutions", v.positive("revolutions", self.revolutions))
-        set_(self, "fs", v.real("fs", self.fs, lo=FS_RANGE[0], hi=FS_RANGE[1], lo_open=True))
-        set_(self, "drop_revolutions", v.real("drop_revolutions", self.drop_revolutions, lo=0.0,
-                                              hi=self.revolutions, hi_open=True))
-        if self.method != "fem":
-            if isinstance(self.method, str):
-                raise ValueError(f"method = {self.method!r} is not one of [1, 2, 3, 'fem']")
-            set_(self, "method", v.integer("method", self.method, lo=1, hi=3))
-        set_(self, "points_per_mesh", v.integer("points_per_mesh", self.points_per_mesh, lo=4, hi=100000))
-        set_(self, "n_slices", v.integer("n_slices", self.n_slices, lo=1, hi=10000))
-        v.choice("integrator", self.integrator, INTEGRATORS)
-        if self.substeps is not None:
-            set_(self, "substeps", v.integer("substeps", self.substeps, lo=1, hi=10000))
-        set_(self, "rtol", v.positive("rtol", self.rtol))
-        v.choice("accuracy_check", self.accuracy_check, ACCURACY_CHECKS)
-        _boolean("gyroscopic", self.gyroscopic)
-        _boolean("angle_feedback", self.angle_feedback)
-        v.choice("initial", self.initial, INITIAL_STATES)
-        if self.km_constant is not None:
-            set_(self, "km_constant", v.positive("km_constant", self.km_constant))
-        if self.steady_state_tol is not None:
-            set_(self, "steady_state_tol", v.real("steady_state_tol", self.steady_state_tol, lo=0.0, hi=1e-3,
-                                                  lo_open=True))
+        for f in fields(self):
+            object.__setattr__(self, f.name, T.check(f.metadata["setting"], getattr(self, f.name)))
+        # the one bound that depends on another field
+        v.real("drop_revolutions", self.drop_revolutions, lo=0.0, hi=self.revolutions, hi_open=True)
+
+    @property
+    def stiffness(self) -> StiffnessSettings:
+        """The stiffness part (method and grid): the argument of :func:`gearbench.mesh_stiffness`."""
+        return StiffnessSettings(**{name: getattr(self, name) for name in STIFFNESS_FIELDS})
 
     def replace(self, **changes) -> SimulationSettings:
         """A copy with some fields changed (validated again)."""

@@ -246,8 +246,7 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
                          "samples after the drop; need at least 2")
     mdl = assemble(system, model, gyroscopic=st.gyroscopic)
     if stiffness is None:
-        stiffness = mesh_stiffness(system, cases, st.method, points_per_mesh=st.points_per_mesh,
-                                   n_slices=st.n_slices)
+        stiffness = mesh_stiffness(system, cases, st.stiffness)
     elif not isinstance(stiffness, MeshStiffness) or stiffness.grid is None:
         raise TypeError(f"stiffness must be a MeshStiffness of gearbench.mesh_stiffness, got "
                         f"{type(stiffness).__name__}")

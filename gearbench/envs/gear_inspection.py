@@ -283,7 +283,7 @@ class GearInspectionEnv(gym.Env):
              "horizon": self.horizon, "speeds_rpm": list(self.speeds_rpm), "loads": list(self.loads),
              "op_change_prob": self.op_change_prob, "peak_factor": self.peak_factor,
              "peak_fraction": self.peak_fraction, "pod_a50": self.pod_a50, "pod_beta": self.pod_beta,
-             "features": list(self.features), "measurement": asdict(self.settings),
+             "features": list(self.features), "measurement": self.settings.as_dict(),
              "growth": asdict(self.growth), "n_depths": self.n_depths, "n_draws": self.n_draws,
              "bank_seed": self.bank_seed, "bank_interpolation": self.bank_interpolation,
              "bank_key": self.bank.key if self.bank is not None else None}

@@ -37,6 +37,7 @@ healthy mean).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -47,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _settings as T
 from .. import _validate as v
 from .._io import atomic_path
 
@@ -63,51 +65,78 @@ _BANKS: dict[str, FeatureBank] = {}
 SHIPPED_BANKS = Path(__file__).resolve().parents[2] / "data" / "featurebanks"
 
 
-@dataclass(frozen=True)
-class MeasurementSettings:
-    """How one vibration measurement is simulated.
+def _through(name: str) -> property:
+    return property(lambda self: getattr(self.simulation, name), doc=f"``simulation.{name}``")
 
-    model : dynamic model of :func:`gearbench.simulate` ("6dof", ...).
-    fs : sampling rate (Hz); fs / pinion frequency must be an integer at every operating speed.
-    revolutions : simulated pinion revolutions (−), of which ``drop_revolutions`` are dropped.
-    points_per_mesh, n_slices : mesh-stiffness grid (see :func:`gearbench.mesh_stiffness`).
-    snr_db : measurement noise, white Gaussian on yp at this SNR (dB, per record).  Default 10 dB, not the
-        seed's 20 dB: at 20 dB the simulated residual is almost pure noise for a healthy gear and a
-        single residual-RMS threshold comes close to a policy that sees the true depth, leaving little
-        to learn; 10 dB stands for the non-synchronous content of a real gearbox that the 6-DOF model
-        does not have.
+
+#: the simulation keys of the environment's ``measurement`` parameter and of its records (others may be given)
+MEASUREMENT_KEYS = ("model", "fs", "revolutions", "drop_revolutions", "points_per_mesh", "n_slices")
+
+
+@dataclass(frozen=True, init=False)
+class MeasurementSettings:
+    """How one vibration measurement is simulated: a :class:`gearbench.SimulationSettings` and the noise.
+
+    Parameters
+    ----------
+    simulation : SimulationSettings or None
+        The noise-free simulation of one measurement (None: :func:`env_simulation`, the environment's:
+        6 revolutions at 50 kHz of which 1 is dropped, the stiffness grid at 50 points per mesh cycle, no
+        accuracy check: the automatic step is used as validated for these grids); fs / pinion frequency must
+        be an integer at every operating speed and ``revolutions − drop_revolutions`` at least 1 (the
+        features need one whole revolution).
+    snr_db : float or None
+        Measurement noise, white Gaussian on yp at this SNR (dB, per record); None: the settings table's
+        default, 10 dB, not the seed's 20 dB: at 20 dB the simulated residual is almost pure noise for a
+        healthy gear and a single residual-RMS threshold comes close to a policy that sees the true depth,
+        leaving little to learn; 10 dB stands for the non-synchronous content of a real gearbox that the
+        6-DOF model does not have.
+    **changes
+        Fields of ``simulation`` to change (``fs=...``, ``points_per_mesh=...``; the flat keys of the
+        environment's ``measurement`` dict).
     """
 
-    model: str = "6dof"
-    fs: float = 50e3
-    revolutions: float = 6.0
-    drop_revolutions: float = 1.0
-    points_per_mesh: int = 50
-    n_slices: int = 10
-    snr_db: float = 10.0
+    simulation: object
+    snr_db: float
 
-    def __post_init__(self):
-        v.positive("fs", self.fs)
-        v.positive("revolutions", self.revolutions)
-        v.real("drop_revolutions", self.drop_revolutions, lo=0.0, hi=self.revolutions, hi_open=True)
-        if self.revolutions - self.drop_revolutions < 1:
-            raise ValueError(f"revolutions = {self.revolutions!r} is outside the allowed range "
-                             f"[drop_revolutions + 1 = {self.drop_revolutions + 1:g}, inf): the features "
-                             "need one whole revolution")
-        v.integer("points_per_mesh", self.points_per_mesh, lo=4)
-        v.integer("n_slices", self.n_slices, lo=1)
-        v.real("snr_db", self.snr_db)
-
-    def simulation(self):
-        """The :class:`gearbench.dynamics.SimulationSettings` of one measurement.
-
-        Noise-free; no accuracy check: the automatic step is used as validated for these grids.
-        """
+    def __init__(self, simulation=None, snr_db=None, **changes):
         from ..dynamics import SimulationSettings
 
-        return SimulationSettings(model=self.model, revolutions=self.revolutions, fs=self.fs,
-                                  drop_revolutions=self.drop_revolutions, points_per_mesh=self.points_per_mesh,
-                                  n_slices=self.n_slices, accuracy_check="none")
+        sim = env_simulation() if simulation is None else simulation
+        if not isinstance(sim, SimulationSettings):
+            raise TypeError(f"simulation must be a SimulationSettings or None, got {type(sim).__name__} {sim!r}")
+        if changes:
+            sim = sim.replace(**changes)
+        if sim.revolutions - sim.drop_revolutions < 1:
+            raise ValueError(f"revolutions = {sim.revolutions!r} is outside the allowed range "
+                             f"[drop_revolutions + 1 = {sim.drop_revolutions + 1:g}, inf): the features "
+                             "need one whole revolution")
+        object.__setattr__(self, "simulation", sim)
+        object.__setattr__(self, "snr_db", T.check("snr_db", T.default("snr_db") if snr_db is None else snr_db))
+
+    model = _through("model")
+    fs = _through("fs")
+    revolutions = _through("revolutions")
+    drop_revolutions = _through("drop_revolutions")
+    points_per_mesh = _through("points_per_mesh")
+    n_slices = _through("n_slices")
+
+    def as_dict(self) -> dict:
+        """The flat record of these settings: :data:`MEASUREMENT_KEYS`, ``snr_db`` and any other changed field."""
+        base = env_simulation().as_dict()
+        sim = self.simulation.as_dict()
+        out = {k: sim[k] for k in MEASUREMENT_KEYS}
+        out.update({k: val for k, val in sim.items() if k not in out and val != base[k]})
+        out["snr_db"] = self.snr_db
+        return out
+
+
+@functools.cache
+def env_simulation():
+    """The environment's :class:`gearbench.SimulationSettings` of one measurement (see :class:`MeasurementSettings`)."""
+    from ..dynamics import SimulationSettings
+
+    return SimulationSettings(fs=50e3, revolutions=6.0, points_per_mesh=50, accuracy_check="none")
 
 
 def check_speeds(speeds_rpm, fs: float) -> tuple[float, ...]:
@@ -129,7 +158,7 @@ def clean_signals(system, cracks, settings: MeasurementSettings) -> np.ndarray:
     """Noise-free pinion displacement yp (m), shape (len(cracks), n_samples), one simulator batch."""
     from ..dynamics import simulate
 
-    recs = simulate(system, list(cracks), settings.simulation(), parallel=len(cracks) > 1)
+    recs = simulate(system, list(cracks), settings.simulation, parallel=len(cracks) > 1)
     x = np.stack([r.yp for r in recs])
     spr = round(float(settings.fs * 2 * math.pi / system.speed_p))
     n = (x.shape[1] // spr) * spr  # whole revolutions only
@@ -215,7 +244,7 @@ class FeatureBank:
         """
         from ..features import FEATURES_VERSION
 
-        sim = settings.simulation()
+        sim = settings.simulation
         return {"format": BANK_FORMAT, "system": json.loads(json.dumps(asdict(system), default=str)),
                 "simulation": json.loads(sim.canonical_json()), "simulation_digest": sim.digest(),
                 "features_version": FEATURES_VERSION, "features": list(feature_names),

@@ -131,8 +131,8 @@ def signals(*, snr_db: float = C.SNR_DB, seed: int = 0) -> dict:
 
 def frfs(sig: dict) -> list[dict]:
     """Figs. 16-17: FRFs at the segment Km extremes of the healthy case and of case 20."""
-    from ..stiffness import mesh_stiffness
-    ms = mesh_stiffness(sig["system"], [None, sig["crack"]])
+    from ..stiffness import FINE_GRID, mesh_stiffness
+    ms = mesh_stiffness(sig["system"], [None, sig["crack"]], FINE_GRID)
     return C.segment_frfs(sig["system"], ms, ((0, 2, "healthy"), (1, 3, "case 20 (cracked-tooth segments)")))
 
 

@@ -54,10 +54,10 @@ def stiffness() -> dict:
     """
     from ..crack import paper2_cases
     from ..presets import get
-    from ..stiffness import mesh_stiffness
+    from ..stiffness import FINE_GRID, mesh_stiffness
     system = get("A")
     cases = [paper2_cases("uniform")[i] for i in ABCD.values()]
-    kms = {m: mesh_stiffness(system, cases, method=m) for m in METHODS}
+    kms = {m: mesh_stiffness(system, cases, FINE_GRID, method=m) for m in METHODS}
     win = kms[1].cracked_window()
     table = []
     for j, name in enumerate(ABCD):

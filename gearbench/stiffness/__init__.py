@@ -2,7 +2,8 @@
 
 from .fillet import fillet_compliance, hertz_compliance, sainsot_coefficient
 from .mesh import METHODS, MeshGrid, MeshStiffness, mesh_stiffness
+from .settings import FINE_GRID, StiffnessSettings
 from .tooth import ToothBeam
 
-__all__ = ["METHODS", "MeshGrid", "MeshStiffness", "ToothBeam", "fillet_compliance", "hertz_compliance",
-           "mesh_stiffness", "sainsot_coefficient"]
+__all__ = ["FINE_GRID", "METHODS", "MeshGrid", "MeshStiffness", "StiffnessSettings", "ToothBeam",
+           "fillet_compliance", "hertz_compliance", "mesh_stiffness", "sainsot_coefficient"]

@@ -12,13 +12,13 @@ from .. import crack as C
 from .. import presets
 from ..plotting import save, subplots
 from .mesh import DEFAULT_METHOD, mesh_stiffness, parse_method
+from .settings import FINE_GRID, StiffnessSettings
 from .tooth import ToothBeam
 
 
 def stiffness_table(system, cracks, case_numbers, method: int, points_per_mesh: int, n_slices: int):
     """Rows of min/mean Km and the reduction of the minimum against the healthy tooth."""
-    ms = mesh_stiffness(system, [None, *cracks], method=method, points_per_mesh=points_per_mesh,
-                        n_slices=n_slices)
+    ms = mesh_stiffness(system, [None, *cracks], StiffnessSettings(method, points_per_mesh, n_slices))
     win = ms.cracked_window()
     healthy_min = ms.km[0, win].min()
     rows = []
@@ -136,8 +136,9 @@ def register(sub) -> None:
     p.add_argument("--cases", default="1,10,20", help="1-based case numbers, e.g. 1,10,20 or 1-20 or all")
     p.add_argument("--method", type=parse_method, default=DEFAULT_METHOD,
                    help="cracked-tooth stiffness: fem (FEM table, the default) or PEM method 1, 2, 3")
-    p.add_argument("--points-per-mesh", type=int, default=100, help="Km grid points per mesh cycle")
-    p.add_argument("--slices", type=int, default=20, help="face-width slices of a crack profile")
+    p.add_argument("--points-per-mesh", type=int, default=FINE_GRID.points_per_mesh,
+                   help="Km grid points per mesh cycle (default: the fine grid of the figures)")
+    p.add_argument("--slices", type=int, default=FINE_GRID.n_slices, help="face-width slices of a crack profile")
     p.add_argument("--plot", help="PNG path for Km against pinion angle")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_stiffness)

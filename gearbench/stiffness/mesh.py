@@ -30,22 +30,26 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import _settings as T
 from .. import _validate as v
 from ..crack import Crack
 from ..presets import GearSystem
 from . import spline
 from .fillet import fillet_compliance, hertz_compliance
+from .settings import FIELDS as _STIFFNESS_FIELDS
+from .settings import StiffnessSettings
 from .tooth import ToothBeam, tooth_terms
 
 log = logging.getLogger(__name__)
 
-METHODS = (1, 2, 3, "fem")
-#: Default: ``"fem"``, the tooth compliances tabulated from our finite-element model with crack-face contact
-#: (:mod:`.fem_table`), per width slice where methods 1–3 use their cracked-tooth terms; its crack-induced
-#: change of the pair stiffness and each healthy term are checked against held-out FEM solutions
-#: (``experiments/fem_validation.py``, ``docs/fem/validation.md``).  Methods 1–3 (the thickness-reduction
-#: rules of Paper III, with Sainsot's foundation and the Hertz term) stay for the seed's studies.
-DEFAULT_METHOD = "fem"
+METHODS = T.METHODS
+#: Default: ``"fem"`` (the settings table's row ``method``), the tooth compliances tabulated from our
+#: finite-element model with crack-face contact (:mod:`.fem_table`), per width slice where methods 1–3 use
+#: their cracked-tooth terms; its crack-induced change of the pair stiffness and each healthy term are checked
+#: against held-out FEM solutions (``experiments/fem_validation.py``, ``docs/fem/validation.md``).  Methods 1–3
+#: (the thickness-reduction rules of Paper III, with Sainsot's foundation and the Hertz term) stay for the
+#: seed's studies.
+DEFAULT_METHOD = T.default("method")
 
 
 def parse_method(text) -> int | str:
@@ -241,7 +245,7 @@ class MeshStiffness:
     grid : MeshGrid
         The segments between the mesh events and their node grids.
     cracks : tuple of Crack or None
-    method : int or "fem"
+    method, points_per_mesh, n_slices : the :class:`StiffnessSettings` it was computed with
     """
 
     angle: np.ndarray
@@ -254,9 +258,10 @@ class MeshStiffness:
     phase: np.ndarray
     terms: dict = field(repr=False)
     cracks: tuple = ()
-    method: int | str = DEFAULT_METHOD
+    method: int | str | None = None
     system_name: str = ""
-    points_per_mesh: int = 100
+    points_per_mesh: int | None = None
+    n_slices: int | None = None
     grid: MeshGrid | None = None
     sliding_sign: np.ndarray | None = None
 
@@ -300,9 +305,28 @@ def _as_cases(crack):
     return cases
 
 
-def mesh_stiffness(system: GearSystem, crack=None, method: int = DEFAULT_METHOD, *,
-                   points_per_mesh: int = 100, n_slices: int = 20,
-                   driver: str | None = None) -> MeshStiffness:
+def stiffness_settings(settings=None, **changes) -> StiffnessSettings:
+    """``settings`` as a :class:`StiffnessSettings` with the non-None ``changes`` applied (validated).
+
+    ``settings``: a StiffnessSettings, anything with a ``stiffness`` attribute that is one (a
+    SimulationSettings), or None (the table's defaults).
+    """
+    if settings is None:
+        settings = StiffnessSettings()
+    elif not isinstance(settings, StiffnessSettings):
+        settings = getattr(settings, "stiffness", settings)
+        if not isinstance(settings, StiffnessSettings):
+            raise TypeError(f"settings must be a StiffnessSettings, a SimulationSettings or None, got "
+                            f"{type(settings).__name__} {settings!r} (give a method as method=...)")
+    changes = {k: val for k, val in changes.items() if val is not None}
+    unknown = sorted(set(changes) - set(_STIFFNESS_FIELDS))
+    if unknown:
+        raise TypeError(f"unknown stiffness setting(s) {unknown}; fields: {list(_STIFFNESS_FIELDS)}")
+    return settings.replace(**changes) if changes else settings
+
+
+def mesh_stiffness(system: GearSystem, crack=None, settings: StiffnessSettings | None = None, *,
+                   method=None, points_per_mesh=None, n_slices=None, driver: str | None = None) -> MeshStiffness:
     """Km over one pinion revolution for one crack (or None) or a list of cracks.
 
     Parameters
@@ -310,23 +334,21 @@ def mesh_stiffness(system: GearSystem, crack=None, method: int = DEFAULT_METHOD,
     system : GearSystem
     crack : Crack, None or sequence of them
         The crack of pinion tooth 0; a list gives a batch of cases computed in one kernel call.
-    method : {1, 2, 3, "fem"}
-        Thickness-reduction method of Paper III (see :mod:`gearbench.stiffness.tooth`), or ``"fem"``, the
-        FEM-tabulated compliances (:mod:`gearbench.stiffness.fem_table`); default :data:`DEFAULT_METHOD`.
-    points_per_mesh : int
-        Grid cells per mesh cycle (≥ 10), shared out over the event segments in proportion to
-        their length (at least ``spline.MIN_CELLS`` each).
-    n_slices : int
-        Slices across the face width (≥ 1).
+    settings : StiffnessSettings, SimulationSettings or None
+        Method and grid (:class:`~gearbench.stiffness.StiffnessSettings`; a
+        :class:`~gearbench.SimulationSettings` gives its :attr:`~gearbench.SimulationSettings.stiffness`;
+        None: ``StiffnessSettings()``, the defaults of the settings table).  :data:`FINE_GRID
+        <gearbench.stiffness.settings.FINE_GRID>` is the grid of the stiffness figures.
+    method, points_per_mesh, n_slices : optional
+        Change these fields of ``settings`` (None: keep them); see :class:`StiffnessSettings` for their
+        meaning, allowed values and defaults.
     driver : {"pinion", "gear"} or None
         Override the system's driving member.
     """
     if not isinstance(system, GearSystem):
         raise TypeError(f"system must be a GearSystem, got {type(system).__name__} {system!r}")
-    if isinstance(method, bool) or method not in METHODS:
-        raise ValueError(f"method = {method!r} is not one of {list(METHODS)}")
-    v.integer("points_per_mesh", points_per_mesh, lo=10, hi=100000)
-    v.integer("n_slices", n_slices, lo=1, hi=10000)
+    st = stiffness_settings(settings, method=method, points_per_mesh=points_per_mesh, n_slices=n_slices)
+    method, points_per_mesh, n_slices = st.method, st.points_per_mesh, st.n_slices
     cases = _as_cases(crack)
     pair = system.pair
     if driver is not None:
@@ -386,7 +408,7 @@ def mesh_stiffness(system: GearSystem, crack=None, method: int = DEFAULT_METHOD,
     return MeshStiffness(angle=grid.angle, km=km, n_pairs=active.sum(axis=1), pair_stiffness=slot_k,
                          contact_s=contact_s, active=active, tooth=tooth, phase=phase, terms=terms,
                          cracks=tuple(cases), method=method, system_name=system.name,
-                         points_per_mesh=points_per_mesh, grid=grid, sliding_sign=sliding)
+                         points_per_mesh=points_per_mesh, n_slices=n_slices, grid=grid, sliding_sign=sliding)
 
 
 def _pem_terms(system, pair, cases, method, a1p, a1g, n_slices) -> dict:

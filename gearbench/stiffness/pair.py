@@ -17,15 +17,23 @@ from .fillet import fillet_compliance, hertz_compliance
 from .tooth import ToothBeam, tooth_terms
 
 
-def pair_terms(system: GearSystem, s, cracks=(None,), method: int = 1, n_slices: int = 20,
+def pair_terms(system: GearSystem, s, cracks=(None,), settings=None, *, method=None, n_slices=None,
                method3_exponent: float | None = None) -> dict:
     """Compliances (m/N) at LOA coordinates ``s`` (m) under the system's modelling choices.
+
+    ``settings``, ``method``, ``n_slices``: the cracked-tooth method and the width slices, as in
+    :func:`gearbench.mesh_stiffness` (:class:`~gearbench.stiffness.StiffnessSettings`, None: the table's
+    defaults; the PEM comparisons pass ``FINE_GRID.replace(method=1)``).
 
     Returns a dict with ``tooth_p`` (n_cases, n), ``fillet_p``, ``tooth_g``, ``fillet_g`` (n,),
     ``hertz`` (scalar) and ``pair`` (n_cases, n) = their sum.  ``method="fem"``: the FEM table's
     compliances (:func:`gearbench.stiffness.fem_table.fem_compliances`: ``pinion``, ``tooth_p``,
     ``local_p``, ``tooth_g``, ``local_g``, ``gap``, ``pair``).
     """
+    from .mesh import stiffness_settings
+
+    st = stiffness_settings(settings, method=method, n_slices=n_slices)
+    method, n_slices = st.method, st.n_slices
     s = np.atleast_1d(np.asarray(s, dtype=float))
     if method == "fem":
         from .fem_table import fem_compliances

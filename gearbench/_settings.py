@@ -90,6 +90,9 @@ class Setting:
         """A pydantic ``Field`` with this row's default, bounds and doc (the row's name in the JSON schema extra)."""
         from pydantic import Field
 
+        clash = sorted(set(extra) & {"default", "ge", "gt", "le", "lt", "description"})
+        if clash:
+            raise TypeError(f"{self.name}: {clash} come from the settings table, not from the field")
         kw = dict(extra)
         if self.kind in ("real", "int"):
             if self.lo is not None:

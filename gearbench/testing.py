@@ -87,7 +87,7 @@ class XFormTooth:
         p = (self.hx_at(b.u_fix + s * (b.u_tip - b.u_fix)) - b.h_tip) / (b.h_fix - b.h_tip)
         return min(hx, b.h_tip + (hq - b.h_tip) * min(max(p, 0.0), 1.0))
 
-    def compliance(self, alpha1, E, G, method=1, hq=None, u_tip=None):
+    def compliance(self, alpha1, E, G, method, hq=None, u_tip=None):
         """(cb, cs, ca) of a unit-width slice, m/N·m."""
         b = self.beam
         hl, ul, _ = self.profile(-alpha1)

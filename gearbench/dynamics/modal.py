@@ -20,11 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import _settings as T
 from .. import _validate as v
 from ..presets import GearSystem
 from ..stiffness.settings import StiffnessSettings
 from .models import Model, assemble
 
+#: the model of a Campbell diagram by default: model 4, the one with gyroscopic terms
+GYROSCOPIC_MODEL = "12dof"
 #: the grid of :func:`mean_km` (the mean of Km converges on a coarser grid than its curve)
 MEAN_KM_GRID = StiffnessSettings(points_per_mesh=50, n_slices=20)
 
@@ -52,7 +55,7 @@ class Modes:
     km: float
 
 
-def _model(system, model, gyroscopic=True, speed_p=None):
+def _model(system, model, gyroscopic=None, speed_p=None):
     if isinstance(model, Model):
         return model
     return assemble(system, model, gyroscopic=gyroscopic, speed_p=speed_p)
@@ -68,8 +71,8 @@ def mean_km(system: GearSystem, settings=None) -> float:
     return float(mesh_stiffness(system, None, MEAN_KM_GRID if settings is None else settings).km.mean())
 
 
-def modes(system: GearSystem, model="6dof", km: float | None = None, *, damped: bool = True,
-          gyroscopic: bool = True, speed_p: float | None = None, friction=(0.0, 0.0, 0.0)) -> Modes:
+def modes(system: GearSystem, model=None, km: float | None = None, *, damped: bool = True,
+          gyroscopic: bool | None = None, speed_p: float | None = None, friction=(0.0, 0.0, 0.0)) -> Modes:
     """Eigenfrequencies and mode shapes of ``model`` at mesh stiffness ``km`` (N/m; default the mean healthy Km).
 
     ``numpy.linalg.eig`` of the first-order state matrix.
@@ -99,13 +102,13 @@ def modes(system: GearSystem, model="6dof", km: float | None = None, *, damped: 
                  damping_ratios=-lam.real / np.abs(lam), shapes=shapes, dofs=mdl.dofs, km=km)
 
 
-def highest_frequency(system: GearSystem, model="6dof", km: float | None = None, **kw) -> float:
+def highest_frequency(system: GearSystem, model=None, km: float | None = None, **kw) -> float:
     """Highest undamped natural frequency (Hz) at ``km``."""
     return float(modes(system, model, km, damped=False, **kw).natural_frequencies.max())
 
 
-def frf(system: GearSystem, model="6dof", km: float | None = None, freqs=None, *,
-        out: str = "yp", inp: str = "yp", gyroscopic: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def frf(system: GearSystem, model=None, km: float | None = None, freqs=None, *,
+        out: str = "yp", inp: str = "yp", gyroscopic: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Receptance H(f) = q_out / F_in (m/N) of the linearised model at ``km`` over ``freqs`` (Hz).
 
     Default: yp per unit force in y at the pinion centre, 10 Hz … 20 kHz (4000 points).
@@ -164,14 +167,16 @@ class Campbell:
     km: float
 
 
-def campbell(system: GearSystem, speeds=None, *, model: str = "12dof", km: float | None = None,
-             gyroscopic: bool = True, damped: bool = False) -> Campbell:
+def campbell(system: GearSystem, speeds=None, *, model: str | None = None, km: float | None = None,
+             gyroscopic: bool | None = None, damped: bool = False) -> Campbell:
     """Campbell diagram of ``model`` (default model 4) at constant ``km`` (default mean healthy Km).
 
     ``speeds`` pinion speeds (rad/s), default 0 … 10× the system speed (41 points).  The
     gyroscopic terms Ip·ωp, Ig·ωg scale with the speed; ``gyroscopic=False`` removes them (the
     lines are then flat).
     """
+    model = GYROSCOPIC_MODEL if model is None else model
+    gyroscopic = T.default("gyroscopic") if gyroscopic is None else gyroscopic
     km = mean_km(system) if km is None else v.positive("km", km)
     speeds = (np.linspace(0.0, 10 * system.speed_p, 41) if speeds is None
               else np.asarray(speeds, dtype=float))

@@ -56,6 +56,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import _settings as T
 from .._settings import MODELS
 from ..presets import GearSystem
 
@@ -165,13 +166,16 @@ class Model:
         return out
 
 
-def assemble(system: GearSystem, model: str = "6dof", *, gyroscopic: bool = True,
+def assemble(system: GearSystem, model: str | None = None, *, gyroscopic: bool | None = None,
              speed_p: float | None = None) -> Model:
     """The constant matrices of ``model`` for ``system`` (all parameters from the GearSystem).
 
     ``gyroscopic`` switches the Ip·ω terms of model 4; ``speed_p`` (rad/s) overrides the running
-    speed used in them (Campbell diagram).
+    speed used in them (Campbell diagram).  ``model``, ``gyroscopic``: None is the settings table's
+    default (:data:`gearbench._settings.TABLE`).
     """
+    model = T.default("model") if model is None else model
+    gyroscopic = T.default("gyroscopic") if gyroscopic is None else gyroscopic
     check_model(model)
     dofs = DOFS[model]
     n = len(dofs)

@@ -111,7 +111,8 @@ class SimulationSettings:
         for f in fields(self):
             object.__setattr__(self, f.name, T.check(f.metadata["setting"], getattr(self, f.name)))
         # the one bound that depends on another field
-        v.real("drop_revolutions", self.drop_revolutions, lo=0.0, hi=self.revolutions, hi_open=True)
+        v.real("drop_revolutions", self.drop_revolutions, lo=T.row("drop_revolutions").lo, hi=self.revolutions,
+               hi_open=True)
 
     @property
     def stiffness(self) -> StiffnessSettings:

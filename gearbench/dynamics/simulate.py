@@ -51,6 +51,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .. import _settings as T
 from .. import _validate as v
 from ..crack import Crack
 from ..presets import GearSystem
@@ -283,7 +284,7 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
                    samples_per_rev=spr_int)
 
 
-def auto_substeps(prob: Problem, integrator: str = "dp5") -> int:
+def auto_substeps(prob: Problem, integrator: str | None = None) -> int:
     """The automatic substep count: the damped system's stability bound (:func:`stable_substeps`)."""
     return stable_substeps(prob, integrator)
 
@@ -299,7 +300,7 @@ def damped_rate(prob: Problem) -> float:
     return max(prob.fmax, float(modes(None, prob.model, km, damped=True).natural_frequencies.max()))
 
 
-def stable_substeps(prob: Problem, integrator: str = "dp5") -> int:
+def stable_substeps(prob: Problem, integrator: str | None = None) -> int:
     """Smallest substep count with |λ|max·h ≤ OMEGA_H[integrator], λ the damped system's eigenvalues.
 
     Above the undamped bound 2π·f_max·h ≤ OMEGA_H when a mode is over-damped: a real eigenvalue −|λ| far
@@ -307,11 +308,12 @@ def stable_substeps(prob: Problem, integrator: str = "dp5") -> int:
     step of the undamped bound lies outside the method's stability region (until SIMULATOR_VERSION 5 such
     a run diverged and was redone at this bound).
     """
+    integrator = T.default("integrator") if integrator is None else integrator
     return max(1, math.ceil(2 * math.pi * damped_rate(prob) * prob.dt / OMEGA_H[integrator]))
 
 
 def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
-              integrator: str = "dp5", *, stride: int = 1, steady_state_tol: float | None = None) -> np.ndarray:
+              integrator: str | None = None, *, stride: int = 1, steady_state_tol: float | None = None) -> np.ndarray:
     """Run the kernel: the stored DOFs of every case at the output samples.
 
     Run the kernel: returns (n_cases, n_keep, n_store) of the stored DOFs at the output samples
@@ -331,6 +333,7 @@ def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None
     status = np.zeros(sel.size, dtype=np.int64)
     g = prob.grid
     case_kernel, batch_kernel = _generated.KERNELS[mdl.name]
+    integrator = T.default("integrator") if integrator is None else integrator
     method = _kernels.INTEGRATORS[integrator][0]
     fb = 1.0 if prob.angle_feedback else 0.0
     common = (g.breakpoints, g.n_cells, g.cell0, prob.omega, fb, mdl.index("thp"), method)

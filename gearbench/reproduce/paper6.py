@@ -56,7 +56,7 @@ SHOWN = (0, 5, 6, 8, 10)
 # ------------------------------------------------------------------------------------------- data
 
 
-def third_peak_band(system, km_min: float, km_max: float, model: str = "6dof", fs: float = C.FS) -> dict:
+def third_peak_band(system, km_min: float, km_max: float, model: str | None = None, fs: float = C.FS) -> dict:
     """Band (Hz) of the third FRF peak from the eigenfrequencies (see the module docstring)."""
     from ..dynamics import frf, modes, peak_frequencies
     f = np.linspace(100.0, fs / 10, 8000)

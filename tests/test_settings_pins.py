@@ -1,0 +1,112 @@
+"""Regression fixture: the settings tree changed no number and no cache key.
+
+Recorded on the code before the settings table (main 8691704, ``SIMULATOR_VERSION`` 6) with the same calls:
+the digests of simulation settings, the content hashes (dataset folder names) of the shipped configs'
+datasets, the key of the shipped feature bank and the mesh stiffness of the old defaults of
+``mesh_stiffness`` (points_per_mesh 100, n_slices 20, now ``FINE_GRID``).  Digests are exact (SHA-256 of
+canonical JSON); the Km figures are compared at rtol 1e-12, far above the round-off of a different CPU
+(~1e-15) and far below the change of any grid setting (a coarser grid moves the mean Km by ~2e-2).
+A failure here means cached datasets, feature banks and result records would no longer be found: bump
+``SIMULATOR_VERSION`` on purpose, or find the change.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gearbench as gb
+from gearbench.datasets import DatasetSpec
+from gearbench.stiffness import FINE_GRID
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SIMULATION_DIGESTS = {
+    (): "d066d70d8096e38f558acdc64063033a55673abbf592eea79d9ba1df59c6742c",
+    (("method", 1), ("points_per_mesh", 40), ("n_slices", 5)):
+        "761f32eebb634bace568a0dd9e5c46b061b857013086c0dfee6fa1318ed20f7a",
+    (("model", "12dof"), ("integrator", "rk4"), ("substeps", 8), ("fs", 100e3), ("revolutions", 3.0)):
+        "4c56aeea2607a175b49467507ef04bfe6709ab71ccec719168de3a98b6053195",
+    (("km_constant", 3e8), ("steady_state_tol", None), ("accuracy_check", "none"), ("initial", "zero")):
+        "33e63d977480dc023e9c5f0976562f15369800ae86fba9fc50be6aeb164e4332",
+    (("method", 3), ("drop_revolutions", 0.5), ("rtol", 1e-3), ("gyroscopic", False), ("angle_feedback", True)):
+        "988e1003597ee619b93fcb54fc09554360c0fe845838c548bd079cd5cd627949",
+}
+
+DEFAULT_JSON = ('{"accuracy_check":"representative","angle_feedback":false,"drop_revolutions":1.0,"fs":200000.0,'
+                '"gyroscopic":true,"initial":"static","integrator":"dp5","km_constant":null,"method":"fem",'
+                '"model":"6dof","n_slices":10,"points_per_mesh":25,"revolutions":4.0,"rtol":0.0005,'
+                '"steady_state_tol":1e-09,"substeps":null}')
+
+#: (config, dataset) -> content hash (the folder is <name>-<first 12 digits>)
+DATASETS = {
+    ("quick.toml", "quick"): "1f811e26de34fda17131001e29013ae8156157c5d669b501ca652f382b102183",
+    ("leaderboard.toml", "main"): "23d76c1018a6227ca9bbc71eea348f70fd1c59a105bb0dc563ae81a8315d370f",
+    ("leaderboard.toml", "monitoring"): "c1b5d533340cb4d4860d1d5e793b1670c1164dfc8f51e3bc3e9899a316b73364",
+}
+#: the simulation settings digest of the three datasets above
+DATASET_SIMULATION = "8e99bab9691f0afdd13c6f125828d6eb6a6fadf3183c98eb21ebe940b9e9ade7"
+
+
+@pytest.mark.parametrize("changes", list(SIMULATION_DIGESTS), ids=lambda c: ",".join(k for k, _ in c) or "default")
+def test_simulation_settings_digests(changes):
+    assert gb.SimulationSettings(**dict(changes)).digest() == SIMULATION_DIGESTS[changes]
+
+
+def test_simulation_settings_canonical_json():
+    assert gb.SimulationSettings().canonical_json() == DEFAULT_JSON
+
+
+@pytest.mark.parametrize(("config", "name"), list(DATASETS))
+def test_shipped_dataset_hashes(config, name):
+    from gearbench.bench.config import load_config
+
+    spec = load_config(ROOT / "experiments" / config).datasets[name]
+    assert spec.content_hash() == DATASETS[config, name]
+    assert spec.simulation_settings().digest() == DATASET_SIMULATION
+
+
+def test_spec_defaults_and_field_tier_hashes():
+    minimal = DatasetSpec(name="m", scenarios=["uniform"], depths_mm=[0, 1], speeds_rpm=[3000.0], loads_nm=[60.0],
+                          snr_db=[20.0])
+    assert minimal.content_hash() == "80d7f6abbb543d751d06e7f0bfd41a8b0f66f0bf732da2d2369ca72a2d3b3cf5"
+    assert '"fs":50000.0' in minimal.canonical_json()
+    assert '"n_slices":10,"name":"m","points_per_mesh":25,"preset":"A","revolutions":3,' in minimal.canonical_json()
+    field = DatasetSpec(name="f", scenarios=["uniform"], depths_mm=[0, 1], speeds_rpm=[1536.0], loads_nm=[60.0],
+                        snr_db=[20.0], fs=25600.0, tier="field")
+    assert field.content_hash() == "102d445de75a952e192fbcc763f293db9d46297463c1b35a4f3771a4317ee007"
+    assert field.simulation_settings().digest() == "bb9db6e2ab0c799931a638c6cfa9ebf96d1d6107c9401ca6558e8ecbe1a938b3"
+
+
+def test_environment_finds_the_shipped_feature_bank():
+    pytest.importorskip("gymnasium")
+    from gearbench.envs.gear_inspection import GearInspectionEnv
+    from gearbench.envs.measurement import SHIPPED_BANKS, MeasurementSettings
+
+    assert MeasurementSettings().simulation.digest() == \
+        "4cf7036759ae0392a8338f8a64b932e51043844607b13db82310e5b57e565c8f"
+    env = GearInspectionEnv(fidelity="bank", progress=False, cache_dir=None)
+    assert env.bank.key == "7cacb0151777dc26"
+    assert env.bank.path == SHIPPED_BANKS / "featurebank-7cacb0151777dc26.npz"
+    assert env.parameters()["measurement"] == {"model": "6dof", "fs": 50e3, "revolutions": 6.0,
+                                               "drop_revolutions": 1.0, "points_per_mesh": 50, "n_slices": 10,
+                                               "snr_db": 10.0}
+
+
+def test_mesh_stiffness_of_the_old_defaults():
+    """(mean Km, min Km, max of the cracked case, nodes) of a 1 mm uniform crack, set A."""
+    a = gb.presets.get("A")
+    crack = gb.crack.along("uniform", 1e-3, face_width=a.pinion.face_width)
+
+    def summary(ms):
+        return [float(ms.km.mean()), float(ms.km.min()), float(ms.km[-1].max()), ms.km.shape[1]]
+
+    np.testing.assert_allclose(summary(gb.mesh_stiffness(a, [None, crack], FINE_GRID)),
+                               [360917914.5337391, 228588780.01412246, 440570353.7096559, 2625], rtol=1e-12)
+    np.testing.assert_allclose(summary(gb.mesh_stiffness(a, [None, crack], FINE_GRID, method=1)),
+                               [362923803.2031396, 229149630.90578783, 441386790.8894802, 2625], rtol=1e-12)
+    sim = [354204524.2361819, 228588780.01412255, 440570353.7096559, 725]
+    np.testing.assert_allclose(summary(gb.mesh_stiffness(a, [None, crack], gb.SimulationSettings())), sim, rtol=1e-12)
+    np.testing.assert_allclose(summary(gb.mesh_stiffness(a, [None, crack])), sim, rtol=1e-12)  # default: the table's

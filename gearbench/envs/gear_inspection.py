@@ -111,11 +111,10 @@ from gymnasium import spaces
 
 from .. import _validate as v
 from .. import presets
+from .config import BankSettings, Costs, Observation, OperatingPoints, split_flat
 from .degradation import CrackGrowth, CrackState, EpisodeMaterial, root_stress
 from .measurement import (
-    DEFAULT_FEATURES,
     FeatureBank,
-    MeasurementSettings,
     available_features,
     check_speeds,
     clean_signals,
@@ -167,81 +166,63 @@ class GearInspectionEnv(gym.Env):
         Operating hours per step (h), > 0.
     horizon : int
         Steps per episode (truncation), ≥ 1.
-    speeds_rpm, loads : sequences of float
-        Operating-point grid: pinion speeds (rpm; fs·60/rpm an integer) and load torques (N m).
-    op_change_prob : float
-        Probability in [0, 1] of a new operating point at each step.
-    peak_factor, peak_fraction : float
-        Load peaks: ``peak_fraction`` (in [0, 1)) of the load cycles of every operating hour run at
-        ``peak_factor`` (in [1, 10]) × the load torque (starts, stops, shocks; see the module doc).
-    cost_inspection, cost_replacement, cost_failure, cost_downtime_per_hour : float
-        Costs (cost units; per hour for the downtime), ≥ 0.
-    inspection_hours, replacement_hours, failure_hours : float
-        Downtime of each event (h), ≥ 0.
-    pod_a50, pod_beta : float
-        Log-logistic probability of detection: a50 (m) and β (−), > 0.
+    costs : Costs or None
+        Costs and downtimes of the events (:class:`~gearbench.envs.config.Costs`).
+    operating : OperatingPoints or None
+        Speed × load grid, its changes and the load peaks (:class:`~gearbench.envs.config.OperatingPoints`).
+    observation : Observation or None
+        Features, measurement (its :class:`~gearbench.envs.measurement.MeasurementSettings` contains the
+        :class:`gearbench.SimulationSettings`), probability of detection, healthy reference draws
+        (:class:`~gearbench.envs.config.Observation`).
+    bank : BankSettings or None
+        The feature bank of the ``bank`` fidelity (:class:`~gearbench.envs.config.BankSettings`).
     growth : dict or None
         Parameters of :class:`~gearbench.envs.degradation.CrackGrowth` (critical_depth, paris_c_median,
         initiation_scale_hours, ...).
-    features : sequence of str
-        Monitoring features observed (StandardFeatures names, NA4 excluded).
-    measurement : dict or None
-        Parameters of :class:`~gearbench.envs.measurement.MeasurementSettings` (fs, snr_db, ...).
-    n_depths, n_draws, bank_seed, cache_dir, bank_interpolation, progress :
-        Feature bank: depth grid points, noise draws per grid point, seed of its noise, cache folder
-        (None: memory only), "linear" or "nearest", tqdm progress while building.
-        ``n_draws`` = 128 by default.  A policy tuned on one bank meets the same 128 noise draws again and
-        again; ``gearbench policy eval`` measures what that is worth (the bank bias: the policy on the bank
-        it was tuned or trained on minus a bank of another noise seed, paired over the same episodes).
-    n_reference : int
-        Healthy noise draws of the simulate fidelity's normalisation.
+    **flat
+        Any field of the four groups as a keyword (``cost_failure=20.0``, ``speeds_rpm=(2400.0,)``,
+        ``measurement={"fs": 40e3}``, ``n_draws=64``; the group's defaults for the others); a field given
+        both ways is a ``TypeError``.  None: every group at its defaults (see each class).
     """
 
     metadata: ClassVar[dict] = {"render_modes": []}
 
     def __init__(self, fidelity: str = "bank", preset: str = "A", scenario: str = "depth_and_length",
-                 step_hours: float = 1.0, horizon: int = 500, speeds_rpm=(2000.0, 2400.0, 3000.0),
-                 loads=(20.0, 30.0, 40.0), op_change_prob: float = 0.1, peak_factor: float = 3.0,
-                 peak_fraction: float = 0.01, cost_inspection: float = 0.05,
-                 cost_replacement: float = 1.0, cost_failure: float = 10.0,
-                 cost_downtime_per_hour: float = 0.1, inspection_hours: float = 0.5,
-                 replacement_hours: float = 4.0, failure_hours: float = 24.0, pod_a50: float = 0.3e-3,
-                 pod_beta: float = 0.3, growth: dict | None = None, features=DEFAULT_FEATURES,
-                 measurement: dict | None = None, n_depths: int = 53, n_draws: int = 128,
-                 bank_seed: int = 0, cache_dir="cache/envs", bank_interpolation: str = "linear",
-                 progress: bool = True, n_reference: int = 8, render_mode=None):
+                 step_hours: float = 1.0, horizon: int = 500, *, costs: Costs | None = None,
+                 operating: OperatingPoints | None = None, observation: Observation | None = None,
+                 bank: BankSettings | None = None, growth: dict | None = None, render_mode=None, **flat):
+        groups = split_flat(flat, {"costs": costs, "operating": operating, "observation": observation,
+                                   "bank": bank})
+        costs, operating, observation, bank = (groups[g] for g in ("costs", "operating", "observation", "bank"))
+        self.config = groups
         self.fidelity = v.choice("fidelity", fidelity, set(FIDELITIES))
         self.system = presets.get(preset)
         self.step_hours = v.positive("step_hours", step_hours)
         self.horizon = v.integer("horizon", horizon, lo=1)
         for name in _COSTS:
-            setattr(self, name, v.non_negative(name, locals()[name]))
-        self.op_change_prob = v.real("op_change_prob", op_change_prob, lo=0.0, hi=1.0)
-        self.peak_factor = v.real("peak_factor", peak_factor, lo=1.0, hi=10.0)
-        self.peak_fraction = v.real("peak_fraction", peak_fraction, lo=0.0, hi=1.0, hi_open=True)
-        self.pod_a50 = v.positive("pod_a50", pod_a50)
-        self.pod_beta = v.positive("pod_beta", pod_beta)
-        self.settings = MeasurementSettings(**(measurement or {}))
-        self.speeds_rpm = check_speeds(speeds_rpm, self.settings.fs)
-        self.loads = presets.check_loads("loads", loads, self.system, self.peak_factor)
+            setattr(self, name, getattr(costs, name))
+        self.op_change_prob = operating.op_change_prob
+        self.peak_factor = operating.peak_factor
+        self.peak_fraction = operating.peak_fraction
+        self.pod_a50 = observation.pod_a50
+        self.pod_beta = observation.pod_beta
+        self.settings = observation.measurement
+        self.speeds_rpm = check_speeds(operating.speeds_rpm, self.settings.fs)
+        self.loads = presets.check_loads("loads", operating.loads, self.system, self.peak_factor)
         self.growth = CrackGrowth.for_system(self.system, scenario=scenario, **(growth or {}))
         allowed = available_features(self.system.pinion.n_teeth)
-        if isinstance(features, str):
-            raise TypeError(f"features = {features!r} must be a sequence of feature names, e.g. ({features!r},), "
-                            "not one string")
-        features = tuple(features)
+        features = observation.features
         for f in features:
             if f not in allowed:
                 raise ValueError(f"features: {f!r} is not one of {allowed}")
-        if not features:
-            raise ValueError("features = () must name at least one feature")
         self.features = features
-        self.bank_interpolation = v.choice("bank_interpolation", bank_interpolation, {"linear", "nearest"})
-        self.n_depths = v.integer("n_depths", n_depths, lo=2)
-        self.n_draws = v.integer("n_draws", n_draws, lo=1)
-        self.bank_seed = v.integer("bank_seed", bank_seed, lo=0)
-        self.n_reference = v.integer("n_reference", n_reference, lo=1)
-        self.cache_dir = cache_dir
+        self.bank_interpolation = bank.bank_interpolation
+        self.n_depths = bank.n_depths
+        self.n_draws = bank.n_draws
+        self.bank_seed = bank.bank_seed
+        self.n_reference = observation.n_reference
+        self.cache_dir = cache_dir = bank.cache_dir
+        progress = bank.progress
         if render_mode is not None:
             raise ValueError(f"render_mode = {render_mode!r} is not one of [None]")
         self.render_mode = None

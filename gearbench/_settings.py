@@ -153,6 +153,9 @@ TABLE: dict[str, Setting] = _rows(
     # -- measurement noise (added after the simulation)
     Setting("snr_db", "real", 10.0, "dB", "white measurement noise on yp: signal-to-noise ratio per record "
             "(the environment's default; dataset specs list theirs)", lo=-20.0, hi=80.0),
+    # -- the benchmark's intervals
+    Setting("n_boot", "int", 1000, "resamples", "bootstrap resamples of the benchmark's intervals: "
+            "[benchmark] n_boot and gearbench leaderboard --n-boot", lo=100, hi=100000),
     # -- a dataset's records (gearbench.datasets.DatasetSpec): other quantities under the same TOML keys
     Setting("dataset.revolutions", "int", 3, "rev", "revolutions kept per record (the simulation adds the "
             "transient and the random phase)", lo=1, hi=100),

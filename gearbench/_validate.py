@@ -72,7 +72,5 @@ def choice(name: str, value, allowed) -> str:
 
 
 # -- ranges shared by a config key and the command-line flag that stands for it -------------------------
-#: bootstrap resamples: ``[benchmark] n_boot`` and ``gearbench leaderboard --n-boot``
-N_BOOT_RANGE = (100, 100000)
 #: worker processes: ``--workers`` (datasets) and ``--jobs`` (fitting)
 MAX_PROCESSES = 1024

@@ -53,6 +53,14 @@ HOMONYMS: dict[tuple[str, str], str] = {
     ("gearbench.reproduce", "snr_db"): "the SNR of the seed papers' figures (reproduce.common.SNR_DB)",
 }
 
+#: (module, name) -> why a duplicate is still there: files another change of this round owns.  Same rule as
+#: HOMONYMS (an entry that matches nothing fails); the lead empties it after the merge.
+KNOWN_DUPLICATES: dict[tuple[str, str], str] = {
+    ("gearbench.bench.analysis", "n_boot"): "analyse(n_boot=1000): bench/analysis.py belongs to another change",
+    ("gearbench.recordings.simreal", "n_boot"): "evaluate(n_boot=1000): gearbench/recordings belongs to another "
+                                                "change",
+}
+
 
 def _modules():
     for info in pkgutil.walk_packages([str(ROOT)], prefix="gearbench."):
@@ -159,7 +167,7 @@ def _is_number(node) -> bool:
 
 
 def _homonym(module: str, name: str) -> tuple | None:
-    for key in HOMONYMS:
+    for key in (*HOMONYMS, *KNOWN_DUPLICATES):
         if key[1] == name and (module == key[0] or module.startswith(key[0] + ".")):
             return key
     return None
@@ -220,8 +228,8 @@ def test_every_setting_is_declared_once(findings):
 def test_homonym_list_only_shrinks(findings):
     """Every entry of HOMONYMS still matches a member (else remove it)."""
     used = {_homonym(mod, name) for mod, name, _ in findings}
-    stale = sorted(set(HOMONYMS) - used)
-    assert not stale, f"HOMONYMS entries that match nothing any more (remove them): {stale}"
+    stale = sorted({*HOMONYMS, *KNOWN_DUPLICATES} - used)
+    assert not stale, f"HOMONYMS or KNOWN_DUPLICATES entries that match nothing any more (remove them): {stale}"
 
 
 def test_the_table_validates_in_the_house_style():

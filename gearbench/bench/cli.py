@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from .. import _settings as T
+
 
 def _int_in(flag: str, lo: int, hi: int):
     """An argparse ``type``: an integer in [lo, hi], the range of the config key it stands for."""
@@ -178,7 +180,7 @@ def _cmd_leaderboard(args) -> int:
                                    else args.out, "--out")
     results_folder.claim(out, [n for n in results_folder.OUTPUTS if n != "manifest.json"],
                          "results" if args.out is None else "--out")
-    board = analyse(records, n_boot=manifest.get("n_boot", 1000) if args.n_boot is None else args.n_boot,
+    board = analyse(records, n_boot=manifest.get("n_boot", T.default("n_boot")) if args.n_boot is None else args.n_boot,
                     notes=manifest["notes"])
     paths = render(board, out, title=f"gearbench leaderboard: {manifest.get('benchmark')}")
     print(Path(paths["md"]).read_text())
@@ -232,8 +234,6 @@ def register(sub) -> None:
                                     "other configs in the folder are left out, and the output says so).")
     lb.add_argument("results", nargs="?", default="results/quick", help="results folder of a run")
     lb.add_argument("--out", default=None, help="output folder (None: the results folder)")
-    from .._validate import N_BOOT_RANGE
-
-    lb.add_argument("--n-boot", type=_int_in("--n-boot", *N_BOOT_RANGE), default=None,
+    lb.add_argument("--n-boot", type=_int_in("--n-boot", *T.bounds("n_boot")), default=None,
                     help="bootstrap resamples, as the config's n_boot (None: the run's n_boot)")
     lb.set_defaults(func=_cmd_leaderboard)

@@ -38,8 +38,8 @@ from pathlib import PurePath
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationInfo, field_validator, model_validator
 
+from .. import _settings as T
 from .._io import validated_toml
-from .._validate import N_BOOT_RANGE
 from ..datasets import DatasetSpec
 from . import models as model_registry
 from . import tasks as task_registry
@@ -54,7 +54,7 @@ class BenchmarkSection(BaseModel):
     seeds: list[StrictInt] = Field(default=[0], min_length=1)
     results: str = "results"
     datasets_root: str = "cache/datasets"
-    n_boot: StrictInt = Field(1000, ge=N_BOOT_RANGE[0], le=N_BOOT_RANGE[1])
+    n_boot: StrictInt = T.TABLE["n_boot"].pydantic_field()
 
     @field_validator("results", "datasets_root")
     @classmethod

@@ -172,15 +172,19 @@ class UnitBootstrap:
     ----------
     units : array-like
         The units that can be drawn (every test unit of a task; the distinct values are used).
-    n_boot : int
-        Number of resamples.
+    n_boot : int or None
+        Number of resamples (None: the settings table's ``n_boot``).
     seed : int
         Seed of the resamples; the same (units, n_boot, seed, repetitions) give the same draws.
     repetitions : int, optional
         Number of repetitions to resample (two-stage bootstrap); ``None`` or 1: repetitions fixed.
     """
 
-    def __init__(self, units, n_boot: int = 1000, seed: int = 0, repetitions: int | None = None):
+    def __init__(self, units, n_boot: int | None = None, seed: int = 0, repetitions: int | None = None):
+        if n_boot is None:
+            from .. import _settings as T
+
+            n_boot = T.default("n_boot")
         self.units = np.unique(np.asarray(units))
         if self.units.size == 0:
             raise ValueError("the unit bootstrap needs at least one unit")

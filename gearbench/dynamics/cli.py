@@ -106,6 +106,7 @@ def register(subparsers) -> None:
     from .. import _settings as T
     from ..crack import SCENARIOS
     from ..stiffness.mesh import DEFAULT_METHOD, parse_method
+    from .modal import GYROSCOPIC_MODEL
     from .models import MODELS
     fmt = argparse.ArgumentDefaultsHelpFormatter
     p = subparsers.add_parser("simulate", help="simulate crack cases and write signals / plots", formatter_class=fmt,
@@ -133,7 +134,7 @@ def register(subparsers) -> None:
                               description="Eigenfrequencies and the receptance yp/Fy of a model at constant "
                                           "mesh stiffnesses.")
     p.add_argument("--preset", default="A", help="parameter set (A, B)")
-    p.add_argument("--model", default="6dof", choices=MODELS, help="dynamic model (degrees of freedom)")
+    p.add_argument("--model", default=T.default("model"), choices=MODELS, help="dynamic model (degrees of freedom)")
     p.add_argument("--km", default="3.55e8,1.99e8", help="comma-separated Km values (N/m)")
     p.add_argument("--fmax", type=float, default=20e3, help="highest FRF frequency (Hz)")
     p.add_argument("--plot", default=None, help="write the FRF plot (PNG)")
@@ -143,7 +144,7 @@ def register(subparsers) -> None:
                               description="Eigenfrequencies against pinion speed (gyroscopic terms of the "
                                           "12-DOF model).")
     p.add_argument("--preset", default="B", help="parameter set (A, B)")
-    p.add_argument("--model", default="12dof", choices=MODELS, help="dynamic model (degrees of freedom)")
+    p.add_argument("--model", default=GYROSCOPIC_MODEL, choices=MODELS, help="dynamic model (degrees of freedom)")
     p.add_argument("--speed-factor", type=float, default=10.0,
                    help="highest speed as a multiple of the preset speed")
     p.add_argument("--no-gyro", action="store_true", help="switch the gyroscopic terms off")

@@ -47,7 +47,6 @@ HOMONYMS: dict[tuple[str, str], str] = {
     ("gearbench.recordings", "fs"): "the sampling rate of a recording read from a file",
     ("gearbench.testing", "rtol"): "the tolerance of the SciPy reference integration of the test oracles",
     ("gearbench.envs.policies", "model"): "whether a policy carries a fitted model (a flag)",
-    ("gearbench.sensors.chain", "fs"): "the ADC rate of the acquisition chain (FieldSettings.config passes it)",
     ("gearbench.reproduce", "fs"): "the sampling rate of the seed papers' figures (reproduce.common.FS), a "
                                    "published constant of the reproduction",
     ("gearbench.reproduce", "snr_db"): "the SNR of the seed papers' figures (reproduce.common.SNR_DB)",

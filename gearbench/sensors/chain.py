@@ -39,9 +39,13 @@ TACHO_HIGH = 5.0
 
 @dataclass(frozen=True)
 class ChainSettings:
-    """Declared sensor and acquisition parameters (SI)."""
+    """Declared sensor and acquisition parameters (SI); ``fs`` the ADC rate (Hz, one of :data:`STANDARD_RATES`).
 
-    fs: float = 25600.0
+    The ADC rate has no default here: it is the recorded rate of the dataset (the settings table's
+    ``dataset.fs``), passed by :meth:`gearbench.datasets.spec.FieldSettings.config`.
+    """
+
+    fs: float
     sensitivity: float = 0.0102           # V/(m/s²): 100 mV/g
     mounted_resonance: float = 28e3       # Hz (stud mount)
     resonance_q: float = 30.0

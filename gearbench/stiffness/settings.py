@@ -19,6 +19,8 @@ FIELDS = ("method", "points_per_mesh", "n_slices")
 class StiffnessSettings:
     """Cracked-tooth method and grid of one mesh-stiffness computation (validated on construction).
 
+    Defaults and bounds: the rows of :data:`gearbench._settings.TABLE`.
+
     Parameters
     ----------
     method : {1, 2, 3, "fem"}
@@ -29,8 +31,6 @@ class StiffnessSettings:
         (at least ``spline.MIN_CELLS`` each).
     n_slices : int
         Slices across the face width.
-
-    Defaults and bounds: the rows of :data:`gearbench._settings.TABLE`.
     """
 
     method: int | str = T.TABLE["method"].dataclass_field()

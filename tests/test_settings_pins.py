@@ -63,7 +63,9 @@ def test_simulation_settings_canonical_json():
 def test_shipped_dataset_hashes(config, name):
     from gearbench.bench.config import load_config
 
-    spec = load_config(ROOT / "experiments" / config).datasets[name]
+    # the shipped config: experiments/ of the source tree, or wherever the package data put it
+    path = next(p for p in (ROOT / "experiments" / config, *sorted(ROOT.glob(f"gearbench/**/{config}"))) if p.exists())
+    spec = load_config(path).datasets[name]
     assert spec.content_hash() == DATASETS[config, name]
     assert spec.simulation_settings().digest() == DATASET_SIMULATION
 

@@ -103,8 +103,10 @@ def register(subparsers) -> None:
     """Add the dynamics sub-commands to the ``gearbench`` command."""
     import argparse
 
+    from .. import _settings as T
     from ..crack import SCENARIOS
     from ..stiffness.mesh import DEFAULT_METHOD, parse_method
+    from .modal import GYROSCOPIC_MODEL
     from .models import MODELS
     fmt = argparse.ArgumentDefaultsHelpFormatter
     p = subparsers.add_parser("simulate", help="simulate crack cases and write signals / plots", formatter_class=fmt,
@@ -115,12 +117,12 @@ def register(subparsers) -> None:
     p.add_argument("--cases", default="1,12,20",
                    help="case numbers ('1,12,20', '1-5,20' or 'all'; 1-based) of the preset's case series "
                         "(gearbench.crack.case_series: Paper II for A, the Paper IV grid for B)")
-    p.add_argument("--model", default="6dof", choices=MODELS, help="dynamic model (degrees of freedom)")
-    p.add_argument("--revs", type=float, default=4.0, help="pinion revolutions (first dropped)")
-    p.add_argument("--fs", type=float, default=200e3, help="sampling rate (Hz)")
+    p.add_argument("--model", default=T.default("model"), choices=MODELS, help="dynamic model (degrees of freedom)")
+    p.add_argument("--revs", type=float, default=T.default("revolutions"), help="pinion revolutions (first dropped)")
+    p.add_argument("--fs", type=float, default=T.default("fs"), help="sampling rate (Hz)")
     p.add_argument("--snr", type=float, default=None, help="measurement noise SNR (dB)")
     p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
-    p.add_argument("--method", type=parse_method, default=DEFAULT_METHOD, choices=(1, 2, 3, "fem"),
+    p.add_argument("--method", type=parse_method, default=DEFAULT_METHOD, choices=T.METHODS,
                    help="cracked-tooth stiffness: fem (FEM table) or PEM method 1, 2, 3")
     p.add_argument("--out", default=None, help="write signals to this .npz")
     p.add_argument("--plot", default=None, metavar="DIR", help="write time/spectrum/residual PNGs")
@@ -132,7 +134,7 @@ def register(subparsers) -> None:
                               description="Eigenfrequencies and the receptance yp/Fy of a model at constant "
                                           "mesh stiffnesses.")
     p.add_argument("--preset", default="A", help="parameter set (A, B)")
-    p.add_argument("--model", default="6dof", choices=MODELS, help="dynamic model (degrees of freedom)")
+    p.add_argument("--model", default=T.default("model"), choices=MODELS, help="dynamic model (degrees of freedom)")
     p.add_argument("--km", default="3.55e8,1.99e8", help="comma-separated Km values (N/m)")
     p.add_argument("--fmax", type=float, default=20e3, help="highest FRF frequency (Hz)")
     p.add_argument("--plot", default=None, help="write the FRF plot (PNG)")
@@ -142,7 +144,7 @@ def register(subparsers) -> None:
                               description="Eigenfrequencies against pinion speed (gyroscopic terms of the "
                                           "12-DOF model).")
     p.add_argument("--preset", default="B", help="parameter set (A, B)")
-    p.add_argument("--model", default="12dof", choices=MODELS, help="dynamic model (degrees of freedom)")
+    p.add_argument("--model", default=GYROSCOPIC_MODEL, choices=MODELS, help="dynamic model (degrees of freedom)")
     p.add_argument("--speed-factor", type=float, default=10.0,
                    help="highest speed as a multiple of the preset speed")
     p.add_argument("--no-gyro", action="store_true", help="switch the gyroscopic terms off")

@@ -109,8 +109,8 @@ class BankSettings:
 
     ``n_depths`` depth grid points (≥ 2), ``n_draws`` noise draws per grid point (≥ 1; a policy tuned on one
     bank meets the same draws again and again, ``gearbench policy eval`` measures what that is worth),
-    ``bank_seed`` the seed of its noise, ``cache_dir`` its cache folder (None: memory only; default ``<cache folder>/envs``,
-    :func:`gearbench.paths.cache_dir`),
+    ``bank_seed`` the seed of its noise, ``cache_dir`` its cache folder (None: memory only; default
+    ``<cache folder>/envs``, :func:`gearbench.paths.cache_dir`),
     ``bank_interpolation`` "linear" or "nearest" in depth, ``progress`` a progress bar while building.
     """
 

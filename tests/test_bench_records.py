@@ -26,7 +26,8 @@ def test_seal_pinned():
     rec = runner.seal(dict(FIELDS), secret=b"s" * 32)
     assert rec["digest"] == KEY  # the digest is the SHA-256 of the same canonical JSON
     assert rec["mac"] == MAC
-    assert runner.is_sealed(rec, b"s" * 32) and not runner.is_sealed(rec, b"t" * 32)
+    assert runner.is_sealed(rec, b"s" * 32)
+    assert not runner.is_sealed(rec, b"t" * 32)
     rec["seed"] = 3
     assert not runner.is_sealed(rec)
 

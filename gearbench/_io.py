@@ -161,7 +161,7 @@ def validated_toml(path, model, what: str, table: str | None = None, context: di
     try:
         return model.model_validate(data, context=context)
     except ValidationError as exc:
-        raise ValueError(f"{path}: invalid {what}:\n  {pydantic_errors(exc)}") from None
+        raise ValueError(f"{path}: {pydantic_errors(exc, model)}") from None
 
 
 def write_bytes(path, data: bytes) -> Path:

@@ -136,7 +136,10 @@ class BenchmarkConfig(BaseModel):
     def _references(self, info: ValidationInfo):
         context = info.context or {}
         for i, t in enumerate(self.tasks):
-            task_registry.get(t.name)
+            try:
+                task_registry.get(t.name)
+            except ValueError as exc:
+                raise ValueError(f"tasks[{i}].name: {exc}") from None
             if t.dataset not in self.datasets:
                 raise ValueError(f"tasks[{i}].dataset = {t.dataset!r} is not one of the declared datasets "
                                  f"{sorted(self.datasets)}")

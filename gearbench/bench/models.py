@@ -367,7 +367,10 @@ def resolve(name: str, params: dict | None = None, import_path: str | None = Non
     reg = _REGISTRY.get(family)
     if reg is None or bool(sep) != (reg.argument is not None):
         known = ", ".join(f"{n}:<{r.argument}>" if r.argument else n for n, r in sorted(_REGISTRY.items()))
-        raise ValueError(f"model = {name!r} is not a registered model ({known}) nor given with an 'import' path")
+        from .._validate import did_you_mean
+
+        raise ValueError(f"model = {name!r} is not a registered model nor given with an 'import' path"
+                         f"{did_you_mean(name, _REGISTRY)} (known: {known})")
     if sep:
         if not PLAIN_NAME.fullmatch(value):
             raise ValueError(f"model = {name!r}: {reg.argument} = {value!r} must be a plain name")

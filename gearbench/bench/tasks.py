@@ -231,5 +231,7 @@ def get(name: str) -> Task:
     if name in RECORDING_TASKS:
         return RECORDING_TASKS[name]
     if name not in TASKS:
-        raise ValueError(f"task = {name!r} is not one of {sorted(TASKS)}")
+        from .._validate import did_you_mean
+
+        raise ValueError(f"task = {name!r} is not one of {sorted(TASKS)}{did_you_mean(name, TASKS)}")
     return TASKS[name]

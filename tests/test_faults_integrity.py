@@ -309,9 +309,9 @@ def test_a_second_run_into_a_locked_folder_names_the_other_run(tmp_path, caplog)
 
 # -- bounds ---------------------------------------------------------------------------------------------
 def test_boolean_seeds_are_refused(tmp_path):
-    with pytest.raises(ValueError, match=r"benchmark\.seeds\.0.*valid integer.*True"):
+    with pytest.raises(ValueError, match=r"benchmark\.seeds\[0\] = True must be an integer"):
         load_config(_config(tmp_path, "s", seeds="[true]"))
-    with pytest.raises(ValueError, match=r"benchmark\.seeds\.0"):
+    with pytest.raises(ValueError, match=r"benchmark\.seeds\[0\] = 1\.0 must be an integer"):
         load_config(_config(tmp_path, "s", seeds="[1.0]"))
 
 

@@ -26,7 +26,10 @@ tasks = ["detect", "shift_speed"]   # optional: only these of the config's tasks
 ``results`` and ``datasets_root`` are folders: non-empty, no NUL, not ``.``; a relative path may not
 leave the folder the command runs in (no ``..``): a path elsewhere must be given absolute, on purpose.
 A config read from a file may ``import`` only modules of gearbench, baselines and installed plug-ins
-unless the caller allows it (``load_config(path, allow_import=True)``, ``gearbench run --allow-import``).
+unless the caller allows it (``load_config(path, allow_import=True)``, ``gearbench run --allow-import``);
+a module beside the config file (``mymodels.py`` next to it) is then found without a PYTHONPATH.
+An imported class serves detection and depth tasks unless it declares ``task_kinds = ("detect",)`` (or
+``("depth",)``); :func:`gearbench.bench.runner.preflight` checks every model on its tasks before a run.
 
 Names and labels are *plain names* (letters, digits and ``_ . : + = -``, starting with a letter or
 digit, no ``..``): a label names a folder under ``results``, so nothing may point outside it.
@@ -34,7 +37,9 @@ digit, no ``..``): a label names a folder under ``results``, so nothing may poin
 
 from __future__ import annotations
 
-from pathlib import PurePath
+import importlib.util
+import sys
+from pathlib import Path, PurePath
 
 from pydantic import BaseModel, ConfigDict, Field, StrictInt, ValidationInfo, field_validator, model_validator
 
@@ -154,6 +159,8 @@ class BenchmarkConfig(BaseModel):
         seen = set()
         for i, m in enumerate(self.models):
             if m.import_ is not None and context.get("from_file"):  # checked before anything is imported
+                if context.get("allow_import"):
+                    _beside_config(m.import_, context.get("folder"))
                 check_import_allowed(f"models[{i}]", m.import_, bool(context.get("allow_import")))
             try:
                 model_registry.resolve(m.name, m.params, m.import_)
@@ -173,6 +180,22 @@ class BenchmarkConfig(BaseModel):
         return self
 
 
+def _beside_config(import_path: str, folder: str | None) -> None:
+    """Make a module that sits beside the config file importable (its folder appended to ``sys.path``).
+
+    ``import = "mymodels:MyDetector"`` then finds ``mymodels.py`` (or a package ``mymodels/``) in the
+    config's folder without a PYTHONPATH; an installed module of the same name still comes first.
+    """
+    top = str(import_path).partition(":")[0].split(".")[0]
+    if not folder or not top.isidentifier() or top in sys.modules:
+        return
+    here = Path(folder)
+    beside = (here / f"{top}.py").is_file() or (here / top / "__init__.py").is_file()
+    if beside and str(here) not in sys.path and importlib.util.find_spec(top) is None:
+        sys.path.append(str(here))
+        importlib.invalidate_caches()
+
+
 def _folder_name(display: str) -> str:
     """The results folder of a model (its display name with ':' replaced)."""
     return display.replace(":", "_")
@@ -184,5 +207,6 @@ def load_config(path, *, allow_import: bool = False) -> BenchmarkConfig:
     ``allow_import``: let the config import modules outside gearbench, baselines and the installed
     plug-ins (their code runs).  Without it such an ``import`` is refused before anything is imported.
     """
+    folder = str(Path(path).resolve().parent)
     return validated_toml(path, BenchmarkConfig, "benchmark config",
-                          context={"from_file": True, "allow_import": bool(allow_import)})
+                          context={"from_file": True, "allow_import": bool(allow_import), "folder": folder})

@@ -170,14 +170,27 @@ def lazy(module: str, cls: str, seed_param: str | None = None, **fixed):
     unless given.
     """
     def factory(params, seed):
-        mod = importlib.import_module(module)
+        target = getattr(importlib.import_module(module), cls)
         kw = dict(fixed)
         kw.update(params)
         if seed_param is not None:
+            if not _takes(target, seed_param):
+                raise TypeError(f"lazy({module!r}, {cls!r}, {seed_param!r}): {cls} takes no argument {seed_param!r}, "
+                                "so the benchmark seed cannot be passed to it; leave seed_param out (a model "
+                                f"without randomness) or give {cls} that argument")
             kw.setdefault(seed_param, seed)
-        return getattr(mod, cls)(**kw)
+        return target(**kw)
     factory.__gearbench_target__ = (module, cls)
     return factory
+
+
+def _takes(target, name: str) -> bool:
+    """Whether calling ``target`` accepts the keyword ``name`` (named, or through ``**kwargs``)."""
+    try:
+        params = inspect.signature(target).parameters
+    except (TypeError, ValueError):  # no signature to read: let the call decide
+        return True
+    return name in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
 
 
 def model_factory(func: Callable) -> Callable:
@@ -258,7 +271,7 @@ def check_import_allowed(where: str, import_path: str, allow_import: bool = Fals
                          "imported. If you trust it, pass --allow-import (Python: allow_import=True)")
     if top not in sys.modules and importlib.util.find_spec(top) is None:
         raise ValueError(f"{where}.import = {import_path!r} cannot be imported: no module named {top!r} is installed "
-                         "(check the spelling or install the package)")
+                         f"(check the spelling, install the package, or put {top}.py beside the config file)")
 
 
 def implementation(target) -> dict:
@@ -341,7 +354,8 @@ def check_estimator_like(est, name: str, kind: str):
     needs = ("predict",) if kind == "depth" else ("decision_function", "predict_proba")
     if not any(callable(getattr(est, m, None)) for m in needs):
         raise TypeError(f"model {name!r} built a {type(est).__name__} without {' or '.join(needs)}: "
-                        f"it cannot serve a {kind} task")
+                        f"it cannot serve a {kind} task (a class serving only some kinds says so with "
+                        "task_kinds = ('detect',) or ('depth',); a config entry can list its tasks = [...])")
     return est
 
 

@@ -63,7 +63,7 @@ from .repetition import (
 __all__ = ["EARLY_STOP_FRACTION", "FEATURES_VERSION", "MANIFEST", "RECORD_SCHEMA", "TSA_POINTS", "VALIDATION_USE",
            "Inputs", "ModelError", "canonical", "check_record", "config_digest", "cpu_seconds", "describe_input",
            "early_stopping_split", "featurize", "is_sealed", "key_fields", "load_results", "model_folder",
-           "own_baselines", "record_key", "run", "run_one", "seal"]
+           "own_baselines", "preflight", "record_key", "run", "run_one", "seal"]
 
 log = logging.getLogger(__name__)
 
@@ -108,9 +108,43 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     if workers is not None:
         workers = v.integer("workers", workers, lo=1, hi=v.MAX_PROCESSES)
     cfg = config if isinstance(config, BenchmarkConfig) else load_config(config, allow_import=allow_import)
+    preflight(cfg)
     with results_folder.lock(cfg.benchmark.results, cfg.benchmark.name, "benchmark.results"):
         results_folder.claim(cfg.benchmark.results, [MANIFEST], "benchmark.results")
         return _run(cfg, progress, scheduler, workers, jobs, client)
+
+def preflight(cfg: BenchmarkConfig) -> None:
+    """Build every model of ``cfg`` for every kind of task it will run, before any dataset or job.
+
+    Each (model, task kind) is built with every combination of its grid and checked to serve that kind
+    (:func:`gearbench.bench.models.check_estimator_like`) and to ask for a known input, so a model that
+    cannot serve a task, or whose factory cannot be called, is refused in one line naming the model and
+    the task before anything is simulated or fitted (``__init__`` only stores arguments).
+    """
+    seed = cfg.benchmark.seeds[0]
+    seen = set()
+    for i, m in enumerate(cfg.models):
+        for t in cfg.tasks:
+            task = task_registry.get(t.name)
+            if (m.tasks is not None and t.name not in m.tasks) or (i, task.kind) in seen:
+                continue
+            seen.add((i, task.kind))
+            resolved = model_registry.resolve(m.name, m.params, m.import_)
+            if task.kind not in resolved.kinds:  # run_one skips it
+                continue
+            grid = resolved.param_grid if m.param_grid is None else m.param_grid
+            for params in model_registry.grid_combinations({k: vals for k, vals in grid.items() if k not in m.params}):
+                try:
+                    est = model_registry.check_estimator_like(resolved.build(params, seed), m.display, task.kind)
+                    kind = getattr(est, "input_kind", "features")
+                    if kind not in ("features", "tsa"):
+                        raise ValueError(f"input_kind = {kind!r} is not one of ['features', 'tsa']")
+                except Exception as exc:
+                    what = "" if isinstance(exc, (TypeError, ValueError)) else f"{type(exc).__name__}: "
+                    at = f" with params {params}" if params else ""
+                    raise ValueError(f"models[{i}] ({m.display!r}) on task {t.name!r}{at}: {what}{exc}; "
+                                     "nothing was run") from exc
+
 
 def _run(cfg, progress, scheduler, workers, jobs, client=None) -> dict:
     from tqdm import tqdm

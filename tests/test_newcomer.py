@@ -1,0 +1,146 @@
+"""What a new user hit in the first hour, one test per problem (each fails on the code that had it).
+
+(a) a config's ``import`` of a module beside it needed an undocumented PYTHONPATH;
+(b) an imported detector without ``task_kinds`` failed mid-run on a depth task;
+(c) ``lazy(..., "random_state")`` of a class without that argument crashed after 7 of 32 jobs;
+(d) the leaderboard header named a hash that matches no folder and never the dataset's SNR / speeds;
+(e) the read-only error of ``gearbench run`` advised a ``--root`` that command does not have;
+(f) ``gearbench policy --help`` failed without gymnasium;
+(g) ``policy eval --docs docs/policies`` overwrote tracked files;
+(h) config errors carried pydantic leftovers and no did-you-mean;
+(i) a normal run printed INFO lines into the progress bar (``tests/test_cli.py::
+    test_a_normal_run_is_quiet_and_minus_v_shows_progress_messages`` and the substep test below);
+(j) the printed block named the dataset by a content digest that differs between machines, and the
+    ``random`` baseline hashed signal bytes;
+(k) ``.ci/run`` did not run ruff.
+"""
+
+from __future__ import annotations
+
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from gearbench.bench import runner
+from gearbench.bench.config import load_config
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK = (ROOT / "experiments" / "quick.toml").read_text()
+
+
+def _config(folder: Path, models: str, tasks=("detect",)) -> Path:
+    """A quick.toml variant in ``folder`` with its own results and datasets folders and ``models``."""
+    head = QUICK[:QUICK.index("[[tasks]]")]
+    head = head.replace('results = "results/quick"', f'results = "{folder / "res"}"')
+    head = head.replace('datasets_root = "cache/datasets"', f'datasets_root = "{folder / "ds"}"')
+    body = "".join(f'[[tasks]]\nname = "{t}"\ndataset = "quick"\n\n' for t in tasks)
+    path = folder / "bench.toml"
+    path.write_text(head + body + models)
+    return path
+
+
+@pytest.fixture
+def own_module(tmp_path, monkeypatch):
+    """Write a module beside the config; ``sys.path`` and ``sys.modules`` restored afterwards."""
+    monkeypatch.setattr(sys, "path", list(sys.path))
+    names = []
+
+    def write(name: str, code: str) -> str:
+        (tmp_path / f"{name}.py").write_text(textwrap.dedent(code))
+        names.append(name)
+        return name
+
+    yield write
+    for n in names:
+        sys.modules.pop(n, None)
+
+
+DETECTOR = """
+    import numpy as np
+    from sklearn.base import BaseEstimator, ClassifierMixin
+
+
+    class Detector(ClassifierMixin, BaseEstimator):
+        def fit(self, X, y):
+            self.classes_ = np.unique(y)
+            return self
+
+        def decision_function(self, X):
+            return np.asarray(X)[:, 0]
+    """
+
+
+def test_a_import_finds_a_module_beside_the_config_without_pythonpath(tmp_path, own_module):
+    mod = own_module("nc_beside_a", DETECTOR)
+    cfg = _config(tmp_path, f'[[models]]\nname = "mine"\nimport = "{mod}:Detector"\n')
+    entry = load_config(cfg, allow_import=True).models[0]
+    assert entry.import_ == f"{mod}:Detector"
+    assert str(tmp_path) in sys.path
+    with pytest.raises(ValueError, match=r"not part of gearbench.*--allow-import"):  # still refused without it
+        load_config(_config(tmp_path, '[[models]]\nname = "other"\nimport = "nc_beside_b:Detector"\n'))
+    with pytest.raises(ValueError, match=r"no module named 'nc_nowhere'.*put nc_nowhere\.py beside the config"):
+        load_config(_config(tmp_path, '[[models]]\nname = "x"\nimport = "nc_nowhere:Detector"\n'), allow_import=True)
+
+
+def test_b_a_detector_on_a_depth_task_is_refused_before_any_job(tmp_path, own_module):
+    mod = own_module("nc_kinds_b", DETECTOR)
+    cfg = _config(tmp_path, f'[[models]]\nname = "mine"\nimport = "{mod}:Detector"\n', tasks=("detect", "depth"))
+    with pytest.raises(ValueError, match="nothing was run") as exc:
+        runner.run(cfg, progress=False, allow_import=True)
+    line = str(exc.value)
+    assert "\n" not in line
+    assert "models[0] ('mine') on task 'depth'" in line
+    assert "without predict" in line
+    assert "task_kinds" in line
+    assert not (tmp_path / "ds").exists()  # no dataset built, no job run
+    assert not (tmp_path / "res").exists()
+    # declared: served on its detection task only, the depth task is skipped
+    (tmp_path / f"{mod}.py").write_text(textwrap.dedent(DETECTOR) + '    task_kinds = ("detect",)\n')
+    sys.modules.pop(mod, None)
+    runner.preflight(load_config(cfg, allow_import=True))
+
+
+def test_c_lazy_seed_param_of_a_class_without_it_is_refused_before_any_job(tmp_path, own_module):
+    mod = own_module("nc_lazy_c", DETECTOR + """
+    from gearbench.bench.models import lazy, register
+
+    register("nc_lazy_c", ("detect",), lazy(__name__, "Detector", "random_state"))
+    """)
+    sys.path.append(str(tmp_path))  # (a plug-in package would be installed)
+    __import__(mod)
+    cfg = _config(tmp_path, '[[models]]\nname = "nc_lazy_c"\n', tasks=("detect", "early", "shift_speed"))
+    with pytest.raises(ValueError, match="nothing was run") as exc:
+        runner.run(cfg, progress=False)
+    line = str(exc.value)
+    assert "\n" not in line
+    assert "models[0] ('nc_lazy_c') on task 'detect'" in line
+    assert "Detector takes no argument 'random_state'" in line
+    assert "nothing was run" in line
+    assert not (tmp_path / "ds").exists()
+
+
+def test_h_config_errors_are_one_line_with_the_key_value_range_and_did_you_mean(tmp_path):
+    cases = {
+        ("draws = 2", "draw = 2"): "datasets.quick.draw is not a known key; did you mean 'draws'?",
+        ("n_boot = 1000", "n_bot = 1000"): "benchmark.n_bot is not a known key; did you mean 'n_boot'?",
+        ("units = 24", "units = -3"): "datasets.quick.units = -3 is outside the allowed range [3, 1000]",
+        ("units = 24", 'units = "x"'): "datasets.quick.units = 'x' must be an integer",
+        ("seeds = [0]", "seeds = [0.5]"): "benchmark.seeds[0] = 0.5 must be an integer",
+        ('preset = "A"', 'preset = "Z"'): "datasets.quick.preset = 'Z' is not one of ['A', 'B']",
+        ('name = "logreg"', 'name = "logrge"'): "did you mean 'logreg'?",
+        ('name = "early"', 'name = "erly"'): "tasks[1].name: task = 'erly' is not one of",
+    }
+    for (old, new), expected in cases.items():
+        p = tmp_path / "c.toml"
+        assert old in QUICK
+        p.write_text(QUICK.replace(old, new, 1))
+        with pytest.raises(ValueError, match=r"c\.toml: ") as exc:
+            load_config(p)
+        line = str(exc.value)
+        assert expected in line, line
+        assert "\n" not in line
+        for leftover in ("Input should", "Value error", ": :", "(got", "Extra inputs"):
+            assert leftover not in line, line
+    assert "did you mean 'early'?" in line

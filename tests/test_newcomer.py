@@ -144,3 +144,79 @@ def test_h_config_errors_are_one_line_with_the_key_value_range_and_did_you_mean(
         for leftover in ("Input should", "Value error", ": :", "(got", "Extra inputs"):
             assert leftover not in line, line
     assert "did you mean 'early'?" in line
+
+
+TINY_RUN = """
+[benchmark]
+name = "nc"
+seeds = [0]
+results = "{folder}/res"
+datasets_root = "{folder}/ds"
+n_boot = 200
+
+[datasets.tiny]
+preset = "A"
+scenarios = ["uniform"]
+depths_mm = [0.0, 1.2]
+speeds_rpm = [2400.0]
+loads_nm = [60.0]
+snr_db = [20.0]
+draws = 2
+units = 4
+revolutions = 1
+fs = 40000.0
+points_per_mesh = 20
+n_slices = 4
+
+[[tasks]]
+name = "detect"
+dataset = "tiny"
+
+[[models]]
+name = "random"
+"""
+
+
+def test_d_j_the_leaderboard_names_the_dataset_folder_and_its_conditions(tmp_path, capsys):
+    """The header's dataset key is the folder the dataset lies in (named by its spec, the same on every
+    machine), and the printed block says the dataset's speeds, loads and SNR; no content digest."""
+    from gearbench.cli import main
+
+    cfg = tmp_path / "nc.toml"
+    cfg.write_text(TINY_RUN.format(folder=tmp_path))
+    assert main(["run", str(cfg), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    (folder,) = [p.name for p in (tmp_path / "ds").iterdir() if p.is_dir() and not p.name.startswith(".")]
+    spec = load_config(cfg).datasets["tiny"]
+    assert folder == spec.folder_name == f"tiny-{spec.content_hash()[:12]}"
+    assert f"== detect: auroc (task v2, dataset {folder}; " in out
+    assert (f"dataset {folder}: preset A; ideal tier; 4 units; uniform; speeds 2400 rpm; loads 60 N·m; "
+            "SNR 20 dB") in out
+    from gearbench.datasets import Dataset
+
+    assert Dataset.open(tmp_path / "ds" / folder).digest[:12] not in out
+    md = (tmp_path / "res" / "leaderboard.md").read_text()
+    assert f"dataset {folder}; " in md
+    assert "SNR 20 dB" in md
+    assert main(["leaderboard", str(tmp_path / "res")]) == 0  # the stored manifest says the same
+    assert f"dataset {folder}: preset A" in capsys.readouterr().out
+
+
+def test_j_random_baseline_scores_follow_the_recording_number_not_the_signal_bits():
+    """Feature values differ between machines in their last bits; the ``random`` baseline's scores must not."""
+    import numpy as np
+    import pandas as pd
+
+    from baselines.chance import RandomDetector
+
+    rng = np.random.default_rng(0)
+    X = pd.DataFrame(rng.normal(size=(6, 3)), index=[10, 11, 12, 13, 14, 15], columns=["a", "b", "c"])
+    y = np.array([0, 1, 0, 1, 0, 1])
+    det = RandomDetector(random_state=3).fit(X, y)
+    s = det.decision_function(X)
+    other_machine = X * (1 + 4 * np.finfo(float).eps)  # the last bits differ
+    assert not np.array_equal(other_machine.to_numpy(), X.to_numpy())
+    np.testing.assert_array_equal(det.decision_function(other_machine), s)
+    shuffled = X.iloc[::-1]
+    np.testing.assert_array_equal(det.decision_function(shuffled), s[::-1])  # a row's score is its own
+    assert not np.array_equal(RandomDetector(random_state=4).fit(X, y).decision_function(X), s)

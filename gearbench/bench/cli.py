@@ -153,8 +153,9 @@ def _run_and_render(args, cfg, analyse, missing_comparison_packages, render, to_
     records, manifest = load_results(cfg.benchmark.results)
     t1 = time.perf_counter()
     board = analyse(records, n_boot=cfg.benchmark.n_boot, notes=manifest["notes"])
-    print(to_text(board))
-    paths = render(board, cfg.benchmark.results, title=f"gearbench leaderboard: {cfg.benchmark.name}")
+    print(to_text(board, manifest.get("datasets")))
+    paths = render(board, cfg.benchmark.results, title=f"gearbench leaderboard: {cfg.benchmark.name}",
+                   datasets=manifest.get("datasets"))
     tm = manifest["timings"]
     print(f"leaderboard: {paths['md']}, {paths['html']}, {paths['png']}")
     print(f"time: build (datasets and features) {tm['build_s']:.0f} s (CPU {tm['build_cpu_s']:.0f} s), run (fit and "
@@ -180,7 +181,8 @@ def _cmd_leaderboard(args) -> int:
                          "results" if args.out is None else "--out")
     board = analyse(records, n_boot=manifest.get("n_boot", 1000) if args.n_boot is None else args.n_boot,
                     notes=manifest["notes"])
-    paths = render(board, out, title=f"gearbench leaderboard: {manifest.get('benchmark')}")
+    paths = render(board, out, title=f"gearbench leaderboard: {manifest.get('benchmark')}",
+                   datasets=manifest.get("datasets"))
     print(Path(paths["md"]).read_text())
     print(f"written: {', '.join(paths.values())}")
     return 0

@@ -61,14 +61,43 @@ def _columns(tr: TaskResult) -> list:
     return [tr.main] + [k for k in names if k != tr.main]
 
 
-def _header(tr: TaskResult) -> str:
+def _header(tr: TaskResult, datasets: dict | None = None) -> str:
     seeds = ", ".join(map(str, tr.seeds))
     reps = (f"{len(tr.seeds)} of {tr.protocol['repetitions']} repetitions (seeds {seeds}; repetitions resampled "
             "with the units: refit variance inside the intervals)" if tr.refit_variance else
             f"1 of {tr.protocol['repetitions']} repetitions (seed {seeds}; no refit variance in the intervals)")
-    return (f"{tr.name}: {tr.main} (task v{tr.version}, dataset {tr.dataset} {tr.dataset_digest[:12]}; "
+    return (f"{tr.name}: {tr.main} (task v{tr.version}, dataset {dataset_key(tr.dataset, datasets)}; "
             f"{tr.n_folds}-fold over units × {reps}; 95 % intervals: bootstrap over {tr.n_units} test units, "
             f"{tr.n_recordings} test recordings)")
+
+
+def dataset_key(name: str, datasets: dict | None) -> str:
+    """The dataset's folder name ``<name>-<spec hash>`` (named by what made it, the same on every machine).
+
+    ``datasets``: the run manifest's ``datasets`` table (:func:`gearbench.bench.runner.describe_dataset`);
+    without it (a manifest of an older run) the name alone.
+    """
+    described = (datasets or {}).get(name)
+    return str(described["folder"]) if isinstance(described, dict) and "folder" in described else name
+
+
+def _values(xs) -> str:
+    return ", ".join(f"{float(x):g}" for x in xs)
+
+
+def dataset_lines(datasets: dict | None) -> list[str]:
+    """One line per dataset of the run: its folder key and what it holds (units, speeds, loads, SNR)."""
+    lines = []
+    for d in (datasets or {}).values():
+        if not isinstance(d, dict) or "folder" not in d:
+            continue
+        what = [f"preset {d['preset']}" if "preset" in d else "", f"{d['tier']} tier" if "tier" in d else "",
+                f"{d['units']} units" if "units" in d else "", ", ".join(map(str, d.get("scenarios", []))),
+                f"speeds {_values(d['speeds_rpm'])} rpm" if "speeds_rpm" in d else "",
+                f"loads {_values(d['loads_nm'])} N·m" if "loads_nm" in d else "",
+                f"SNR {_values(d['snr_db'])} dB" if "snr_db" in d else ""]
+        lines.append(f"dataset {d['folder']}: " + "; ".join(w for w in what if w))
+    return lines
 
 
 def calibration_note(tr: TaskResult) -> str:
@@ -89,8 +118,11 @@ def calibration_note(tr: TaskResult) -> str:
     return "; ".join(parts)
 
 
-def to_markdown(board: Board) -> str:
-    """Leaderboard tables in Markdown, one per task, with the interval legend and the notes."""
+def to_markdown(board: Board, datasets: dict | None = None) -> str:
+    """Leaderboard tables in Markdown, one per task, with the interval legend and the notes.
+
+    ``datasets``: the run manifest's ``datasets`` table (named by their folder, with their conditions).
+    """
     out = [f"Intervals: 95 % percentile bootstrap over test units ({board.n_boot} resamples; repetitions resampled "
            "with them when there are several), pooled over folds; `n` = test units / test recordings behind every "
            "interval.  AUROC between gearboxes: only pairs of recordings from different units.  FPR/TPR at the "
@@ -99,9 +131,10 @@ def to_markdown(board: Board) -> str:
            "score.\n"]
     for note in board.notes:
         out.append(f"*Note: {note}.*\n")
+    out += [f"*{line}*\n" for line in dataset_lines(datasets)]
     for tr in board.tasks.values():
         cols = _columns(tr)
-        out.append(f"### {_header(tr)}\n")
+        out.append(f"### {_header(tr, datasets)}\n")
         head = ["rank", "model", "n"] + [SCORES[c][0] + (" [95 % CI]" if c in WITH_INTERVAL else "") for c in cols]
         head += ["P(best)", "tuned on validation", "fit+predict s"]
         note = calibration_note(tr)
@@ -169,12 +202,14 @@ def missing_comparison_packages() -> list:
     return []
 
 
-def to_text(board: Board) -> str:
-    """Leaderboard as plain text for the terminal, one block per task."""
-    lines = [f"note: {n}" for n in board.notes]
+def to_text(board: Board, datasets: dict | None = None) -> str:
+    """Leaderboard as plain text for the terminal, one block per task (``datasets``: see :func:`to_markdown`)."""
+    lines = [f"note: {n}" for n in board.notes] + dataset_lines(datasets)
+    if lines:
+        lines.append("")
     for tr in board.tasks.values():
         cols = [tr.main, "tpr_1pct", "fpr_1pct", "earliest_cl_1pct"] if tr.kind == "detect" else _columns(tr)
-        lines.append(f"== {_header(tr)} ==")
+        lines.append(f"== {_header(tr, datasets)} ==")
         width = max(len(m.model) for m in tr.models) + 2
         heads = []
         for c in cols:
@@ -220,19 +255,21 @@ def to_png(board: Board, path) -> str:
     return save(fig, path)
 
 
-def to_html(board: Board, png_name: str | None = None, title: str = "gearbench leaderboard") -> str:
-    """Leaderboard as a standalone HTML page (with the PNG ``png_name`` when given)."""
+def to_html(board: Board, png_name: str | None = None, title: str = "gearbench leaderboard",
+            datasets: dict | None = None) -> str:
+    """Leaderboard as a standalone HTML page (the PNG ``png_name`` if given; ``datasets``: see :func:`to_markdown`)."""
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
              "<style>body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;margin-bottom:2em}"
              "td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td:nth-child(2){text-align:left}"
              "</style></head><body>", f"<h1>{html.escape(title)}</h1>"]
     for note in board.notes:
         parts.append(f"<p><em>Note: {html.escape(note)}.</em></p>")
+    parts += [f"<p>{html.escape(line)}</p>" for line in dataset_lines(datasets)]
     if png_name:
         parts.append(f"<img src='{html.escape(png_name)}' style='max-width:100%'>")
     for tr in board.tasks.values():
         cols = _columns(tr)
-        parts.append(f"<h2>{html.escape(tr.name)}</h2><p>{html.escape(_header(tr))}</p><table>")
+        parts.append(f"<h2>{html.escape(tr.name)}</h2><p>{html.escape(_header(tr, datasets))}</p><table>")
         head = ["rank", "model", "n"] + [SCORES[c][0] + (" [95% CI]" if c in WITH_INTERVAL else "") for c in cols]
         head += ["tuned on validation", "fit+predict s"]
         parts.append("<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>")
@@ -244,19 +281,21 @@ def to_html(board: Board, png_name: str | None = None, title: str = "gearbench l
     return "\n".join(parts)
 
 
-def render(board: Board, out_dir, title: str = "gearbench leaderboard", stamp: str | None = None) -> dict:
+def render(board: Board, out_dir, title: str = "gearbench leaderboard", stamp: str | None = None,
+           datasets: dict | None = None) -> dict:
     """Write the leaderboard files (Markdown, HTML, PNG) into ``out_dir``.
 
     Write leaderboard.{md,html,png}, paired.md and ranks.md (the cross-dataset comparison) into ``out_dir``
-    (``stamp``: a first line for the Markdown files, e.g. the command that made them).
+    (``stamp``: a first line for the Markdown files, e.g. the command that made them; ``datasets``: the
+    run manifest's ``datasets`` table, see :func:`to_markdown`).
     """
     out = Path(out_dir)
     paths = {"md": out / "leaderboard.md", "html": out / "leaderboard.html", "png": out / "leaderboard.png",
              "paired": out / "paired.md", "ranks": out / "ranks.md"}
     head = "" if stamp is None else stamp.rstrip("\n") + "\n"
     to_png(board, paths["png"])
-    write_text(paths["md"], head + to_markdown(board))
-    write_text(paths["html"], to_html(board, "leaderboard.png", title))
+    write_text(paths["md"], head + to_markdown(board, datasets))
+    write_text(paths["html"], to_html(board, "leaderboard.png", title, datasets))
     write_text(paths["paired"], head + paired_markdown(board))
     write_text(paths["ranks"], head + cross_markdown(board))
     return {k: str(v) for k, v in paths.items()}

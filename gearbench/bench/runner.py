@@ -61,9 +61,9 @@ from .repetition import (
 )
 
 __all__ = ["EARLY_STOP_FRACTION", "FEATURES_VERSION", "MANIFEST", "RECORD_SCHEMA", "TSA_POINTS", "VALIDATION_USE",
-           "Inputs", "ModelError", "canonical", "check_record", "config_digest", "cpu_seconds", "describe_input",
-           "early_stopping_split", "featurize", "is_sealed", "key_fields", "load_results", "model_folder",
-           "own_baselines", "preflight", "record_key", "run", "run_one", "seal"]
+           "Inputs", "ModelError", "canonical", "check_record", "config_digest", "cpu_seconds", "describe_dataset",
+           "describe_input", "early_stopping_split", "featurize", "is_sealed", "key_fields", "load_results",
+           "model_folder", "own_baselines", "preflight", "record_key", "run", "run_one", "seal"]
 
 log = logging.getLogger(__name__)
 
@@ -112,6 +112,20 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
     with results_folder.lock(cfg.benchmark.results, cfg.benchmark.name, "benchmark.results"):
         results_folder.claim(cfg.benchmark.results, [MANIFEST], "benchmark.results")
         return _run(cfg, progress, scheduler, workers, jobs, client)
+
+def describe_dataset(spec) -> dict:
+    """What the leaderboard header says of a dataset: its folder (named by its spec hash) and its conditions.
+
+    The folder name ``<name>-<spec hash>`` is the same on every machine (a content digest of the
+    simulated signals is not: their last bits differ between CPUs and libraries).
+    """
+    out = {"folder": spec.folder_name}
+    for key in ("preset", "tier", "units", "scenarios", "speeds_rpm", "loads_nm", "snr_db"):
+        value = getattr(spec, key, None)
+        if value is not None:
+            out[key] = list(value) if isinstance(value, (list, tuple)) else value
+    return out
+
 
 def preflight(cfg: BenchmarkConfig) -> None:
     """Build every model of ``cfg`` for every kind of task it will run, before any dataset or job.
@@ -187,6 +201,7 @@ def _run(cfg, progress, scheduler, workers, jobs, client=None) -> dict:
                            "task": t.name, "model": m.display, "seed": s})
     t_run, c_run = time.perf_counter() - t0, cpu_seconds() - c0
     manifest = {"benchmark": bench.name, "config_digest": config_digest(cfg), "package_version": __version__,
+                "datasets": {name: describe_dataset(ds.spec) for name, (ds, _inputs) in opened.items()},
                 "n_boot": bench.n_boot, "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                 "timings": {"build_s": t_build, "run_s": t_run, "build_cpu_s": c_build, "run_cpu_s": c_run},
                 "computed": len(listed) - reused, "reused": reused,

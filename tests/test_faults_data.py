@@ -8,14 +8,12 @@ One tiny dataset (3 units, 1 speed, 2 depths, 1 revolution at 30 kHz) is built o
 damages its own copy.
 """
 
-import ctypes
 import functools
 import json
 import multiprocessing as mp
 import os
 import shutil
 import signal
-import stat
 import subprocess
 import sys
 import textwrap
@@ -513,65 +511,18 @@ def test_concurrent_writers_of_the_same_shard_all_succeed(pristine, tmp_path):
 
 
 # -- errors a person can act on --------------------------------------------------------------------
-_LIBC = ctypes.CDLL(None, use_errno=True)
-_PRCTL = _LIBC.prctl
-
-
-def _obey_file_modes():
-    """preexec_fn: as root, drop CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH and CAP_FOWNER from the bounding
-    set, so the executed process is refused writes to read-only folders like any user."""
-    if os.geteuid() == 0:
-        for cap in (1, 2, 3):
-            _PRCTL(24, cap, 0, 0, 0)  # PR_CAPBSET_DROP
-
-
-def _cli_read_only(*argvs):
-    """Run ``gearbench`` command lines in one process that obeys file modes; [(rc, stderr lines)]."""
-    code = textwrap.dedent("""
-        import contextlib, io, json, sys
-        from gearbench.cli import main
-        out = []
-        for argv in json.loads(sys.argv[1]):
-            err = io.StringIO()
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-                rc = main(argv)
-            out.append([rc, err.getvalue().strip().splitlines()])
-        print(json.dumps(out))
-        """)
-    r = subprocess.run([sys.executable, "-c", code, json.dumps(argvs)], env=ENV, capture_output=True, text=True,
-                       preexec_fn=_obey_file_modes, timeout=120)
-    assert r.returncode == 0, r.stderr
-    return json.loads(r.stdout.strip().splitlines()[-1])
-
-
-def _read_only(path: Path) -> None:
-    for p in [path, *path.rglob("*")]:
-        if p.is_dir():
-            p.chmod(0o555)
-        else:
-            p.chmod(0o444)
-
-
-@pytest.fixture
-def writable_again(tmp_path):
-    yield
-    for p in [tmp_path, *tmp_path.rglob("*")]:
-        p.chmod(stat.S_IMODE(p.stat().st_mode) | 0o200)
-
-
-@pytest.mark.skipif(not hasattr(os, "geteuid"), reason="POSIX file modes")
-def test_read_only_folders(copy, pristine, tmp_path, writable_again):
+def test_read_only_folders(copy, pristine, tmp_path, read_only_tree, cli_obeying_file_modes):
     spec = _spec_toml(tmp_path / "spec.toml")
     ro_root = tmp_path / "ro"
     ro_root.mkdir()
-    _read_only(ro_root)
+    read_only_tree(ro_root)
     good = copy
     bad = tmp_path / "root2" / copy.name
     shutil.copytree(copy, bad)
     _flip(_chunk(bad, 1))
-    _read_only(good.parent)
-    _read_only(bad.parent)
-    (new, verify_ok, build_ok, repair) = _cli_read_only(
+    read_only_tree(good.parent)
+    read_only_tree(bad.parent)
+    (new, verify_ok, build_ok, repair) = cli_obeying_file_modes(
         ["dataset", "build", str(spec), "--root", str(ro_root)], ["dataset", "verify", str(good)],
         ["dataset", "build", str(good)], ["dataset", "build", str(bad)])
     assert new[0] == 2

@@ -220,3 +220,23 @@ def test_j_random_baseline_scores_follow_the_recording_number_not_the_signal_bit
     shuffled = X.iloc[::-1]
     np.testing.assert_array_equal(det.decision_function(shuffled), s[::-1])  # a row's score is its own
     assert not np.array_equal(RandomDetector(random_state=4).fit(X, y).decision_function(X), s)
+
+
+def test_e_read_only_advice_names_what_the_command_has(tmp_path, read_only_tree, cli_obeying_file_modes):
+    """``gearbench run`` has no ``--root``: its advice names the config's ``benchmark.datasets_root``;
+    ``gearbench dataset build`` keeps advising its ``--root``."""
+    cfg = tmp_path / "nc.toml"
+    cfg.write_text(TINY_RUN.format(folder=tmp_path))
+    (tmp_path / "ds").mkdir()
+    read_only_tree(tmp_path / "ds")
+    spec = tmp_path / "spec.toml"
+    table = TINY_RUN[TINY_RUN.index("[datasets.tiny]"):TINY_RUN.index("[[tasks]]")]
+    spec.write_text(table.replace("[datasets.tiny]", '[dataset]\nname = "tiny"'))
+    (run, build) = cli_obeying_file_modes(["run", str(cfg)], ["dataset", "build", str(spec), "--root",
+                                                              str(tmp_path / "ds")])
+    assert run[0] != 0
+    assert len(run[1]) == 1, run
+    assert "read-only: choose a writable benchmark.datasets_root in the config" in run[1][0]
+    assert "--root" not in run[1][0]
+    assert build[0] != 0
+    assert "read-only: choose a writable --root" in build[1][0]

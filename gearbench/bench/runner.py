@@ -175,7 +175,7 @@ def _run(cfg, progress, scheduler, workers, jobs, client=None) -> dict:
         if t.dataset not in opened:
             spec = cfg.datasets[t.dataset]
             folder = build(spec, bench.datasets_root, progress=progress, scheduler=scheduler, workers=workers,
-                           client=client)
+                           client=client, root_option="benchmark.datasets_root in the config")
             ds = Dataset.open(folder)
             opened[t.dataset] = (ds, Inputs(ds, featurize(ds, progress=progress)))
     t_build, c_build = time.perf_counter() - t0, cpu_seconds() - c0

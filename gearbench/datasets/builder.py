@@ -127,7 +127,8 @@ def _build_one(spec_json: str, folder: str, shard: int, parallel: bool = False) 
 
 
 def build(spec: DatasetSpec, root="cache/datasets", *, workers: int | None = None,
-          scheduler: str | None = None, client=None, progress: bool = True, max_bytes: float | None = None) -> Path:
+          scheduler: str | None = None, client=None, progress: bool = True, max_bytes: float | None = None,
+          root_option: str = "--root") -> Path:
     """Build, finish or repair ``spec`` under ``root``; return the dataset folder.
 
     A finished dataset is verified (:func:`verify`); if anything fails, exactly the bad shards are
@@ -140,6 +141,8 @@ def build(spec: DatasetSpec, root="cache/datasets", *, workers: int | None = Non
         process pays seconds of start-up: ``docs/dynamics/datasets_perf.txt``).
     scheduler : address of a Dask distributed scheduler (or pass ``client``).
     max_bytes : size limit of the dataset (default :func:`max_dataset_bytes`).
+    root_option : how the caller names ``root`` in a storage error's advice (``gearbench run``: the
+        config's ``benchmark.datasets_root``).
     """
     folder = Path(root) / spec.folder_name
     try:
@@ -147,7 +150,7 @@ def build(spec: DatasetSpec, root="cache/datasets", *, workers: int | None = Non
     except DatasetStorageError:
         raise
     except OSError as exc:
-        raise _storage_error(exc, folder) from exc
+        raise _storage_error(exc, folder, root_option) from exc
 
 
 def _build(spec, folder, workers, scheduler, client, progress, max_bytes) -> Path:

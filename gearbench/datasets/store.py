@@ -275,18 +275,19 @@ def shard_done(folder: Path, shard: int) -> bool:
     return (_shard_dir(Path(folder), shard) / "shard.json").exists()
 
 
-def _storage_error(exc: OSError, folder: Path) -> DatasetStorageError:
+def _storage_error(exc: OSError, folder: Path, root_option: str = "--root") -> DatasetStorageError:
+    """A storage error with advice; ``root_option``: what names the datasets folder in the command at hand."""
     path = exc.filename or folder
     if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
-        hint = "the folder is read-only: choose a writable --root, or make it writable"
+        hint = f"the folder is read-only: choose a writable {root_option}, or make it writable"
     elif exc.errno == errno.ENOSPC:
-        hint = "the disk is full: free space or choose another --root"
+        hint = f"the disk is full: free space or choose another {root_option}"
     elif exc.errno == errno.EFBIG:
         hint = "the file size limit of this process (ulimit -f) is reached: raise it, or build a smaller dataset"
     elif exc.errno in (errno.ENOTDIR, errno.EEXIST):
-        hint = "a file stands where a folder must be: move it away or choose another --root"
+        hint = f"a file stands where a folder must be: move it away or choose another {root_option}"
     else:
-        hint = "check the path, or choose another --root"
+        hint = f"check the path, or choose another {root_option}"
     err = DatasetStorageError(f"cannot write dataset {folder}: {exc.strerror or exc} ({path}); {hint}")
     err.errno = exc.errno  # (a filename attribute would change its str)
     return err

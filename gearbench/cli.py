@@ -109,7 +109,9 @@ def build_parser(load=None) -> argparse.ArgumentParser:
             mod.register(sub)
     for name, (_module, help_) in COMMANDS.items():
         if name not in sub.choices:
-            p = sub.add_parser(name, help=help_, add_help=False, description=help_)
+            # a command lacking an optional package still answers --help, saying what to install
+            p = sub.add_parser(name, help=help_, add_help=name in missing,
+                               description=f"{help_}; {missing[name]}" if name in missing else help_)
             p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
             if name in missing:
                 p.set_defaults(func=_raiser(missing[name]))

@@ -197,7 +197,8 @@ def test_cli_eval_end_to_end_resumes_and_writes_the_table(tmp_path, cache):
     best = min(("run_to_failure", "periodic_replacement"), key=lambda n: tuning["policies"][n]["cost_per_hour"])
     assert f"Best heuristic, chosen on the tuning episodes (tuning bank) before any evaluation: {best}." in table
     stamps = {p.name: json.loads(p.read_text())["created"] for p in out.glob("*_*.json") if "@" not in p.name}
-    assert main(argv) == 0
+    assert main(argv) == 2  # --docs holds the table now: refused unless --overwrite-docs
+    assert main([*argv, "--overwrite-docs"]) == 0
     assert stamps == {p.name: json.loads(p.read_text())["created"] for p in out.glob("*_*.json")
                       if "@" not in p.name}
 

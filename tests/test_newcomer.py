@@ -240,3 +240,43 @@ def test_e_read_only_advice_names_what_the_command_has(tmp_path, read_only_tree,
     assert "--root" not in run[1][0]
     assert build[0] != 0
     assert "read-only: choose a writable --root" in build[1][0]
+
+
+def _without_gymnasium(*argv):
+    import subprocess
+
+    code = ("import sys; sys.modules['gymnasium'] = None\nfrom gearbench.cli import main\n"
+            f"sys.exit(main({list(argv)!r}))")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_f_policy_help_works_without_gymnasium():
+    r = _without_gymnasium("policy", "--help")
+    assert r.returncode == 0, r.stderr
+    text = " ".join(r.stdout.split())
+    assert "usage: gearbench policy" in text
+    assert "needs the optional package 'gymnasium'" in text
+    assert "pip install 'gearbench[" in text
+    r = _without_gymnasium("policy", "eval")
+    assert r.returncode == 1
+    assert r.stderr.strip().splitlines() == [
+        "gearbench policy: error: needs the optional package 'gymnasium', which is not installed: "
+        + r.stderr.strip().split("which is not installed: ")[1]]
+    assert _without_gymnasium("--help").returncode == 0
+
+
+def test_g_policy_eval_docs_refuses_to_overwrite_existing_pages(tmp_path, capsys):
+    from gearbench.cli import main
+
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "table.md").write_text("shipped table\n")
+    rc = main(["policy", "eval", "--docs", str(docs), "--out", str(tmp_path / "out"), "--policies", "run_to_failure"])
+    assert rc == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--docs" in line
+    assert "table.md" in line
+    assert "--overwrite-docs" in line
+    assert (docs / "table.md").read_text() == "shipped table\n"
+    assert not (tmp_path / "out").exists()  # refused before any work

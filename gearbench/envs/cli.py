@@ -51,7 +51,10 @@ def register(subparsers) -> None:
     e.add_argument("--env-config", default=None,
                    help="JSON file of environment parameters replacing the registered defaults (bank fidelity; "
                         "the bank seeds are set by the harness)")
-    e.add_argument("--docs", default=None, help="also copy table.md and policies.png into this folder")
+    e.add_argument("--docs", default=None, help="also copy table.md and policies.png into this folder (refused "
+                                                "where they exist, unless --overwrite-docs)")
+    e.add_argument("--overwrite-docs", action="store_true",
+                   help="let --docs replace an existing table.md / policies.png (e.g. the shipped docs/policies)")
     e.add_argument("--no-progress", action="store_true", help="no progress bars")
     e.set_defaults(func=_eval)
     t = sub.add_parser("train", help="train the learned policy (stable-baselines3 PPO or RecurrentPPO, CPU)",
@@ -144,6 +147,20 @@ def _select(spec: str | None) -> list[str]:
     return chosen
 
 
+DOCS_FILES = ("table.md", "policies.png")
+
+
+def _check_docs(folder, overwrite: bool) -> None:
+    """Refuse, before any work, a ``--docs`` folder whose table or chart exists (tracked, generated pages)."""
+    if folder is None or overwrite:
+        return
+    there = [n for n in DOCS_FILES if (Path(folder) / n).exists() or (Path(folder) / n).is_symlink()]
+    if there:
+        raise ValueError(f"--docs = {str(folder)!r} already holds {', '.join(there)} (pages of the documentation, "
+                         "perhaps tracked by git): nothing was run; pass --overwrite-docs to replace them, or "
+                         "name another folder")
+
+
 def _eval(args) -> int:
     from . import policies as registry
     from .evaluation import evaluate_policies
@@ -152,6 +169,7 @@ def _eval(args) -> int:
     _check_count("tune_episodes", args.tune_episodes, 2)
     _check_out(args, "out", "docs")
     _check_count("banks", args.banks, 1)
+    _check_docs(args.docs, getattr(args, "overwrite_docs", False))
     config = read_env_config(args.env_config)
     names = _select(args.policies)
     if not _requirements_met(names, "eval"):  # optional dependencies, before any long work

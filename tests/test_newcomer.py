@@ -280,3 +280,41 @@ def test_g_policy_eval_docs_refuses_to_overwrite_existing_pages(tmp_path, capsys
     assert "--overwrite-docs" in line
     assert (docs / "table.md").read_text() == "shipped table\n"
     assert not (tmp_path / "out").exists()  # refused before any work
+
+
+def test_i_substep_adaptation_is_quiet_by_default_and_shown_with_minus_v(caplog):
+    """The refinement of the step (INFO of gearbench.dynamics.simulate, 48 lines in a quick run) is not
+    shown under the command's default level; ``-v`` shows it.  The dataset build is covered by
+    ``tests/test_cli.py::test_a_normal_run_is_quiet_and_minus_v_shows_progress_messages``."""
+    import logging
+
+    import gearbench as gb
+    from gearbench.cli import main
+    from gearbench.crack import paper2_cases
+
+    st = gb.SimulationSettings(revolutions=1.2, drop_revolutions=0.2, fs=50e3, rtol=1e-7)
+    case = paper2_cases("depth_and_length")[19]
+    lines = {}
+    root, top = logging.getLogger("gearbench"), logging.getLogger()
+    level, top_level = root.level, top.level
+    top.setLevel(logging.DEBUG)  # a host that lets everything through: the command alone must quieten it
+    try:
+        for flags in ([], ["-v"]):
+            assert main([*flags, "simulate", "--cases", "0"]) == 2  # a refused command sets the level too
+            caplog.clear()
+            gb.simulate(gb.presets.get("A"), case, st)
+            lines[tuple(flags)] = [r.getMessage() for r in caplog.records if "substeps" in r.getMessage()]
+    finally:
+        root.setLevel(level)
+        top.setLevel(top_level)
+    assert lines[()] == []
+    assert lines[("-v",)]
+    assert "substeps" in lines[("-v",)][0]
+
+
+def test_k_ci_runs_ruff_and_the_docs_build():
+    steps = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()
+             if line.strip() and not line.lstrip().startswith("#")]
+    assert "ruff check ." in steps
+    assert any(s.startswith("mkdocs build --strict") for s in steps)
+    assert steps.index("ruff check .") < steps.index("python -m pytest")  # the fast check first

@@ -1,4 +1,4 @@
-"""Power study: how wide is the AUROC interval for a given number of units? (issue 10, item 6)
+"""Power study: how wide is the AUROC interval for a given number of units?
 
     python experiments/power.py [--config experiments/leaderboard.toml] [--units 8,16,32,64]
                                 [--models threshold:residual_kurtosis,logreg] [--tasks detect,early]

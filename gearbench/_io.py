@@ -26,8 +26,6 @@ from pathlib import Path
 _CHUNK = 1 << 20
 # .<stem>.<pid>@<host>-<8 random chars of tempfile>.tmp<suffix>
 _TEMPORARY = re.compile(r"^\.(?P<stem>.*)\.(?P<pid>\d+)@(?P<host>[^/@]+)-[a-z0-9_]{8}\.tmp(?P<suffix>\.[^/]*)?$")
-# the shard folders of gearbench <= 0.1 builds: .<shard>.tmp-<pid>
-_LEGACY_TEMPORARY = re.compile(r"^\.\d{5}\.tmp-(?P<pid>\d+)$")
 
 
 def owner_tag() -> str:
@@ -56,14 +54,7 @@ def is_stale_temporary(name: str) -> bool:
     Temporaries of live processes and of other hosts are never stale.
     """
     m = _TEMPORARY.match(name)
-    if m:
-        return m["host"] == socket.gethostname() and not pid_alive(int(m["pid"]))
-    m = _LEGACY_TEMPORARY.match(name)
-    return bool(m) and not pid_alive(int(m["pid"]))
-
-
-def is_temporary(name: str) -> bool:
-    return bool(_TEMPORARY.match(name) or _LEGACY_TEMPORARY.match(name))
+    return bool(m) and m["host"] == socket.gethostname() and not pid_alive(int(m["pid"]))
 
 
 def remove_stale_temporaries(folder) -> list[Path]:

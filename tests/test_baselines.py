@@ -1,4 +1,4 @@
-"""Baselines: scikit-learn conventions of every estimator of ours, determinism, the registry (issues 6, 14, 15)."""
+"""Baselines: scikit-learn conventions of every estimator of ours, determinism, the registry."""
 
 import itertools
 

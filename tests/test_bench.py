@@ -1,8 +1,9 @@
-"""Benchmark harness: leakage, determinism, resume, config errors (issue 5)."""
+"""Benchmark harness: leakage, determinism, resume, config errors."""
 
 import hashlib
 import json
 import shutil
+import socket
 from pathlib import Path
 
 import numpy as np
@@ -69,7 +70,7 @@ def test_interrupted_build_resumes_only_missing_shards(tiny, tmp_path, monkeypat
     # "killed halfway": two shards finished, a half-written temporary one left behind
     for i in (0, 2):
         builder._build_one(spec.model_dump_json(), str(folder), i)
-    (folder / "shards" / ".00001.tmp-999").mkdir(parents=True)
+    (folder / "shards" / f".00001.999@{socket.gethostname()}-abcd1234.tmp").mkdir(parents=True)  # a dead writer's
     built = []
     real = builder._build_one
     monkeypatch.setattr(builder, "_build_one", lambda sj, f, i, p=False: built.append(i) or real(sj, f, i, p))

@@ -1,4 +1,4 @@
-"""The benchmark protocol (issue 10): repeated grouped k-fold over units, validation use, deployed
+"""The benchmark protocol: repeated grouped k-fold over units, validation use, deployed
 thresholds that never see test data, the vectorised unit bootstrap, paired and rank comparisons."""
 
 from pathlib import Path

@@ -473,7 +473,7 @@ def test_spectrum_plot_reaches_the_structural_modes():
 
 
 def test_every_option_of_every_command_explains_itself():
-    """Each option of each (sub)command has a help text, and each command shows its defaults (issue 14)."""
+    """Each option of each (sub)command has a help text, and each command shows its defaults."""
     import argparse
 
     from gearbench.cli import build_parser

@@ -1,4 +1,4 @@
-"""Dataset records carry the physical crack that made their signal (issue 12, acceptance 2)."""
+"""Dataset records carry the physical crack that made their signal."""
 
 from __future__ import annotations
 

@@ -67,10 +67,10 @@ ORACLE_TOL = {"6dof": 4e-4, "8dof": 9e-5, "8to6dof": 9e-5, "12dof": 3e-6}
 @pytest.mark.parametrize(("model", "ov", "revs", "drop", "crack"), ORACLE_CASES,
                          ids=[f"{c[0]}-{'case20' if c[4] else 'healthy'}-{c[2]}rev" for c in ORACLE_CASES])
 def test_matches_solve_ivp(model, ov, revs, drop, crack):
-    """yp matches DOP853 (rtol 1e-10) to relative L2 error below ORACLE_TOL[model] (issue 12,
-    acceptance 6).  The error is relative to the vibration ||yp_ref − mean||, stricter than relative
-    to ||yp_ref||.  The Richardson estimate in the provenance is the accuracy control: it must track
-    the true error within a factor 1.5 (achieved 1.06–1.25)."""
+    """yp matches DOP853 (rtol 1e-10) to relative L2 error below ORACLE_TOL[model].  The error is relative
+    to the vibration ||yp_ref − mean||, stricter than relative to ||yp_ref||.  The Richardson estimate in
+    the provenance is the accuracy control: it must track the true error within a factor 1.5 (achieved
+    1.06–1.25)."""
     system = A.with_(**ov)
     st = S(model=model, revolutions=revs, drop_revolutions=drop)
     prob = prepare(system, [crack], st)

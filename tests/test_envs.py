@@ -212,7 +212,7 @@ def test_geometry_factor_against_the_boundary_collocation_fit():
     a = np.linspace(0.0, 0.5, 51)
     poly = 1.122 - 1.40 * a + 7.33 * a ** 2 - 13.08 * a ** 3 + 14.0 * a ** 4
     np.testing.assert_allclose(geometry_factor(a), poly, rtol=2.5e-2)
-    assert geometry_factor(0.5) == pytest.approx(1.4752, abs=1e-4)  # the hand value of the closed form
+    assert geometry_factor(0.5) == pytest.approx(1.4752, abs=1e-4)  # the hand value of the closed form
 
 
 @pytest.mark.parametrize("alpha", [-0.1, 1.0, float("nan")])

@@ -1,4 +1,4 @@
-"""Faults of the benchmark (issue 11, items 4, 7, 8): stale or mixed records, code from configs, paths
+"""Faults of the benchmark: stale or mixed records, code from configs, paths
 out of the results folder, failing user models.  Every fault is real: records edited on disk, configs
 that would run a shell command, estimators that raise."""
 

@@ -1,4 +1,4 @@
-"""Fault injection on stored datasets (issue 11, items 2, 5, 6, 7): every fault is real — bytes
+"""Fault injection on stored datasets: every fault is real — bytes
 flipped, files truncated or deleted on disk, folders swapped, a real SIGKILL of a real build with
 worker processes, real concurrent writer processes, folders the kernel refuses to write — and each
 must be detected (an error naming the shard or file and the repair command), refused, or survived,

@@ -1,4 +1,4 @@
-"""Fault injection for the maintenance environment and its policies (issue 11): crafted model files run
+"""Fault injection for the maintenance environment and its policies: crafted model files run
 nothing, damaged or stale feature banks are rebuilt, bad actions are refused, a missing optional
 dependency is reported before long work, an interrupted evaluation resumes.  Faults are real: payloads
 that would create a marker file if unpickled, bytes flipped on disk, files truncated, a real SIGKILL."""

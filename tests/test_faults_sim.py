@@ -1,4 +1,4 @@
-"""Fault injection on the simulator's inputs (issue 11, items 5 and 7): wrong types, absurd sizes,
+"""Fault injection on the simulator's inputs: wrong types, absurd sizes,
 physically meaningless speeds and rates.  Each must be refused at once with an error that names
 the argument, the value and (for ranges) the allowed range, never hang, allocate or return NaNs."""
 

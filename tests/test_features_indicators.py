@@ -55,10 +55,10 @@ def hilbert_envelope(s, carrier, half_band):
 # ------------------------------------------------------------------------------ demodulation
 
 def test_pm_demodulation_recovers_known_phase_modulation():
-    """Acceptance (issue 15): a synthetic phase-modulated tooth of known excursion β = 0.2 rad.
+    """Acceptance: a synthetic phase-modulated tooth of known excursion β = 0.2 rad.
 
     Achieved: PM peak 0.52 % (the AM of the same tooth and the band limit ±12 orders of a bump one
-    tooth pitch wide), tolerance 2 % (the issue's); AM 3e-4 of A (tol 3e-3); dφ/dθ 2.7 % of its
+    tooth pitch wide), tolerance 2 % (the one required); AM 3e-4 of A (tol 3e-3); dφ/dθ 2.7 % of its
     peak (tol 0.2 would hide nothing: 10 % taken); tooth of the peak exact on the grid (tol 0.01).
     """
     beta, alpha, amp = 0.2, 0.15, 2.0

@@ -131,7 +131,7 @@ def test_fem_mesh_converged_within_one_percent():
 def test_default_pem_within_5_percent_of_the_fem(name):
     """Physical validation against our FEM (plane strain, data/fem): the default potential-energy
     single-pair stiffness is within 5 % of the FEM's at every one of the 16 contact points of the
-    path of contact (issue 13 acceptance; achieved: see docs/fem/validation.md)."""
+    path of contact (achieved: see docs/fem/validation.md)."""
     data = R.load(f"set_{name}")
     system = gb.presets.get(name)
     s = np.asarray(data["cases"][0]["s"])

@@ -5,9 +5,8 @@ Every import of every module is read from its syntax tree (module level, inside 
 ``if TYPE_CHECKING``), and so is every string that names a module (``importlib.import_module("...")``,
 lazy registries, entry-point strings ``"pkg.mod:attr"``), so an edge cannot hide behind a lazy import.
 
-Known edges that other branches of this round remove are listed in :data:`KNOWN_UPWARD` with the reason;
-an entry that no longer matches an edge fails the test too, so the list can only shrink and the lead
-empties it after the merge.
+Known upward edges still to be removed are listed in :data:`KNOWN_UPWARD` with the reason; an entry
+that no longer matches an edge fails the test too, so the list can only shrink.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The mesh-stiffness event grid: breakpoints from the geometry, exact one-sided values, the quintic
-spline between them (issue 12: mesh events exact, Km between breakpoints converged)."""
+spline between them (mesh events exact, Km between breakpoints converged)."""
 
 from __future__ import annotations
 

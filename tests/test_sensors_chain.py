@@ -31,7 +31,7 @@ A = gb.presets.get("A")
 def test_transfer_sinusoid_matches_analytic_frf(inp, f0):
     """Oracle: the housing response to F = cos(2π f0 t) equals Re(A(f0)·e^{2πi f0 t}), A the analytic
     accelerance Σ c·b·(−ω²)/(ω_r² − ω² + 2iζω_rω), once the start transient has decayed, from 0.1 s to
-    5 ms before the end, to 0.1 % of |A| (issue acceptance; achieved 1e-6 worst, below the modes where
+    5 ms before the end, to 0.1 % of |A| (required; achieved 1e-6 worst, below the modes where
     |A| is smallest).  At the resonances too (1850, 7900 Hz).  The last ~2 ms see the abrupt end of the
     force through the band-limited (slightly acausal) response: the field tier simulates a margin and
     never keeps them (:data:`gearbench.sensors.pipeline.END_MARGIN_S`)."""
@@ -103,7 +103,7 @@ def test_order_tracking_of_a_chirp_recovers_orders_and_amplitudes():
     """Oracle: x = Σ A_k cos(k·φ(t)) with φ(t) of a run-up (speed +10 % over 4 s plus a 1 % cyclic
     fluctuation at 0.7 Hz, closed form) sampled at 25.6 kHz; the tachometer channel of the chain (with
     no jitter) → pulse times → angular resampling → order spectrum recovers every order exactly on
-    its bin and every amplitude to 0.5 % (issue acceptance; achieved 6e-6, pulse times to 4e-16 s)."""
+    its bin and every amplitude to 0.5 % (required; achieved 6e-6, pulse times to 4e-16 s)."""
     fs = 25600.0
     prof = SpeedProfile(omega0=2 * np.pi * 20.0, ramp=0.025, speed_amp=(0.01,), speed_freq=(0.7,),
                         speed_phase=(0.3,), phi0=0.4)

@@ -12,9 +12,8 @@ from gearbench.datasets.units import simulate_shard
 
 COMMON = {"name": "ideal-ref", "preset": "A", "scenarios": ["uniform"], "depths_mm": [0.0, 0.8], "speeds_rpm": [2400.0],
               "loads_nm": [60.0], "snr_db": [20.0], "draws": 1, "units": 3, "revolutions": 2}
-#: recorded by the code without the field tier, at the simulator it is merged with (SIMULATOR_VERSION 6: the
-#: crack-physics tree, commit 9339afc, before the field tier was merged into it): the spec's content hash and
-#: the SHA-256 of shard 1's float32 signals, serial kernel
+#: recorded by the simulator before the field tier existed (SIMULATOR_VERSION 6, commit 9339afc): the spec's
+#: content hash and the SHA-256 of shard 1's float32 signals, serial kernel
 IDEAL_HASH = "971417531ecfe572183318a0d3b910c8ad9856844d2ade8d4f2798808150f985"
 IDEAL_SIGNALS = "8c9ced7fc718cf4d490ef58e377b0c9a6c05fa02ac96393a34c1d8d5ef560aff"
 

@@ -106,7 +106,7 @@ IDS = [f"{c[0]}-{'case20' if c[2] else 'healthy'}" for c in CASES]
 def test_variable_speed_matches_solve_ivp(model, ov, crack):
     """yp of a variable-speed run with transmission error and load fluctuation matches DOP853 (rtol
     1e-10) to the relative L2 error (of the vibration) of the constant-speed oracle test, ORACLE_TOL
-    (issue acceptance: "at the same accuracy as the constant-speed one"); automatic step, 0.35 revolution
+    (required: "at the same accuracy as the constant-speed one"); automatic step, 0.35 revolution
     (the cracked tooth in mesh in the first 0.065; the oracle costs ~1 s per 1000 output samples).  Achieved:
     4.8e-5 (6 DOF), 6.9e-6 (8 DOF), 1.7e-7 (12 DOF), against 3.6e-5, 9.1e-6, 2.7e-7 at constant speed."""
     system = A.with_(**ov)

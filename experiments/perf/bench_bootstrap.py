@@ -1,4 +1,4 @@
-"""Speed of the unit bootstrap: the vectorised one against the plain loops (issue 10, item 5).
+"""Speed of the unit bootstrap: the vectorised one against the plain loops.
 
     python experiments/perf/bench_bootstrap.py [--units 64] [--per-unit 192] [--n-boot 1000] [--out FILE]
 

@@ -2,7 +2,7 @@
 
     python experiments/dynamics_accuracy.py [--out docs/dynamics/accuracy.txt]
 
-Same equations (``Problem.rhs``: the assembled matrices), same Km spline between the mesh events,
+Same equations (``DynamicProblem.rhs``: the assembled matrices), same Km spline between the mesh events,
 same initial state; the oracle (``gearbench.testing.dop853_reference``) integrates piecewise between
 the mesh events.  The error is the relative L2 error of yp against the oracle's vibration (mean
 removed), which is stricter than relative to yp itself; the Richardson estimate is the one

@@ -5,7 +5,7 @@
 * :func:`angle_form_healthy`, :class:`XFormTooth`: the potential-energy integrals of one tooth by
   SciPy ``quad`` (independent of the numba stiffness kernel);
 * :func:`dop853_reference`: the dynamic response by SciPy ``solve_ivp`` DOP853 at rtol 1e-10 on the
-  NumPy right-hand side ``Problem.rhs`` (the assembled matrices, independent of the generated
+  NumPy right-hand side ``DynamicProblem.rhs`` (the assembled matrices, independent of the generated
   numba right-hand sides and of the integrator), integrated piecewise between the mesh events.
 
 SciPy is imported here, at the top: this module is for tests and scripts, not the library's hot path.

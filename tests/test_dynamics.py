@@ -2,7 +2,7 @@
 modal analysis, noise, validation.
 
 Oracle (design rule 6): ``scipy.integrate.solve_ivp`` DOP853 at rtol 1e-10 on the same equations
-(``Problem.rhs``, a NumPy right-hand side from the assembled matrices, independent of the generated
+(``DynamicProblem.rhs``, a NumPy right-hand side from the assembled matrices, independent of the generated
 numba right-hand sides and of the integrator), the same Km spline and the same initial state,
 integrated piecewise between the mesh events (``gearbench.testing.dop853_reference``).
 """
@@ -100,7 +100,7 @@ def test_rk4_with_angle_feedback_matches_solve_ivp():
 @pytest.mark.parametrize("model", MODELS)
 def test_generated_rhs_matches_assembled_matrices(preset, model):
     """The generated straight-line right-hand side equals the matrix form q̈ = b − AK·q − AC·q̇ −
-    N·am + μN(f·a) (``Problem.rhs``, the assembled matrices as oracle) at random states, times and
+    N·am + μN(f·a) (``DynamicProblem.rhs``, the assembled matrices as oracle) at random states, times and
     friction weights, to 3e-13 relative (achieved 2.6e-14: round-off of the different summation order)."""
     system = gb.presets.get(preset).with_(support_a=0.07, support_b=0.03)
     prob = prepare(system, [paper2_cases("uniform")[9]], S(model=model, revolutions=1.1, drop_revolutions=0.1))

@@ -2,7 +2,7 @@
 bearing forces; the constant-speed simulator unchanged.
 
 Oracle (design rule 6): ``scipy.integrate.solve_ivp`` DOP853 at rtol 1e-10 on the matrix form of the
-equations (the assembled matrices of ``Problem.mats``, not the generated right-hand sides), the
+equations (the assembled matrices of ``DynamicProblem.mats``, not the generated right-hand sides), the
 prescribed inputs as SciPy ``CubicHermiteSpline`` interpolants of the same samples (the definition of
 the input, implemented independently of the kernel's Hermite code), integrated piecewise between the
 output samples and the mesh events (found by ``PPoly.solve`` on the angle spline).

@@ -7,7 +7,7 @@
    per scenario with the default settings; best wall time of several repetitions after a warm-up.
 2. One case (depth_and_length case 20, the same 4 revolutions) against ``scipy.integrate.solve_ivp``
    RK45 with a Python right-hand side (the same equations, Km spline and initial state:
-   ``Problem.rhs``).  Both are measured against a tight reference (DOP853, rtol 1e-10, integrated
+   ``DynamicProblem.rhs``).  Both are measured against a tight reference (DOP853, rtol 1e-10, integrated
    piecewise between the mesh events, ``gearbench.testing``); RK45's rtol is lowered until its error
    is no larger than ours, and that run is timed.  "whole call": ``simulate()`` with its defaults
    (stiffness, error check, periodic steady state); "kernel alone": the integration of all 4

@@ -21,7 +21,7 @@ import numpy as np
 from . import _kernels
 from .models import Model
 from .settings import SimulationSettings
-from .simulate import DivergenceError, Problem, auto_substeps, prepare
+from .simulate import DivergenceError, DynamicProblem, auto_substeps, prepare
 
 #: translational bearing DOFs, in the order of :func:`bearing_forces` (those a model has)
 BEARING_DOFS = ("xp", "yp", "xg", "yg")
@@ -117,7 +117,7 @@ def state_bearing_forces(model: Model, y: np.ndarray) -> dict:
     return {d: np.ascontiguousarray(f[..., j]) for j, d in enumerate(names)}
 
 
-def initial_states(prob: Problem, drive: Drive) -> np.ndarray:
+def initial_states(prob: DynamicProblem, drive: Drive) -> np.ndarray:
     """Static equilibrium of every case at t = 0 of the drive: Km and friction at φ(0), load L(0), error e(0).
 
     Solves AK·q + Km·(g·q + e)·(am − μ(f·a)) = L·b with uᵀM·q = 0 (the static form of the field
@@ -141,7 +141,7 @@ def initial_states(prob: Problem, drive: Drive) -> np.ndarray:
     return out
 
 
-def _check_drive(prob: Problem, drive: Drive, system) -> None:
+def _check_drive(prob: DynamicProblem, drive: Drive, system) -> None:
     if drive.angle.shape[0] != prob.n_total:
         raise ValueError(f"Drive has {drive.angle.shape[0]} samples, the simulation {prob.n_total} "
                          f"(revolutions·fs/shaft frequency at the nominal speed)")
@@ -179,9 +179,9 @@ def simulate_field(system, cracks, settings: SimulationSettings, drive: Drive, *
                            parallel=parallel)
 
 
-def integrate_field(prob: Problem, system, integrator: str, drive: Drive, *, store=None, substeps=None,
+def integrate_field(prob: DynamicProblem, system, integrator: str, drive: Drive, *, store=None, substeps=None,
                     parallel: bool = True, y0s: np.ndarray | None = None) -> FieldResponse:
-    """Run the field kernel on a prepared :class:`Problem` (see :func:`simulate_field`).
+    """Run the field kernel on a prepared :class:`DynamicProblem` (see :func:`simulate_field`).
 
     ``y0s``: initial states (n_cases, 2n); default the problem's (the static state at angle 0).
     """

@@ -85,8 +85,8 @@ class DivergenceError(FloatingPointError):
 
 
 @dataclass(frozen=True)
-class Problem:
-    """Everything the kernel needs, prepared once (also used by the SciPy oracle of gearbench.testing).
+class DynamicProblem:
+    """The dynamic model of a case series prepared once: what the kernel (and the SciPy oracle) needs.
 
     tabs : (n_cases, n_nodes, 4) columns Km (N/m), f0, f1 (m), f2 (m) at the nodes of ``grid``
     coef : (n_cases, n_cells, 6, 4) their spline coefficients (see :mod:`gearbench.stiffness.spline`)
@@ -224,8 +224,8 @@ def _check_bytes(n_bytes: float, what: str, max_bytes) -> None:
 
 
 def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None = None, *,
-            stiffness: MeshStiffness | None = None, check_fs: bool = True, max_bytes=None) -> Problem:
-    """Validate the inputs and build the :class:`Problem` (see :func:`simulate` for the arguments)."""
+            stiffness: MeshStiffness | None = None, check_fs: bool = True, max_bytes=None) -> DynamicProblem:
+    """Validate the inputs and build the :class:`DynamicProblem` (see :func:`simulate` for the arguments)."""
     if not isinstance(system, GearSystem):
         raise TypeError(f"system must be a GearSystem, got {type(system).__name__} {system!r}")
     st = _settings(settings)
@@ -278,18 +278,18 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
         bounds[c] = DIVERGENCE_FACTOR * (np.abs(qs) + np.where(rot, ds / rmin, ds))
     spr = fs / fp
     spr_int = round(float(spr)) if abs(spr - round(spr)) <= 1e-9 * spr else 0
-    return Problem(model=mdl, mats=mdl.acceleration_form(), tabs=tabs, coef=coef, grid=ms.grid,
+    return DynamicProblem(model=mdl, mats=mdl.acceleration_form(), tabs=tabs, coef=coef, grid=ms.grid,
                    omega=system.speed_p, y0s=y0s, bounds=bounds, dt=1.0 / fs, n_total=n_total, n_skip=n_skip,
                    angle_feedback=st.angle_feedback, stiffness=ms, params=_codegen.pack(mdl), fmax=fmax,
                    samples_per_rev=spr_int)
 
 
-def auto_substeps(prob: Problem, integrator: str = "dp5") -> int:
+def auto_substeps(prob: DynamicProblem, integrator: str = "dp5") -> int:
     """The automatic substep count: the damped system's stability bound (:func:`stable_substeps`)."""
     return stable_substeps(prob, integrator)
 
 
-def damped_rate(prob: Problem) -> float:
+def damped_rate(prob: DynamicProblem) -> float:
     """Largest |λ|/2π (Hz) of the damped first-order system at the largest Km, at least ``prob.fmax``.
 
     Above ``fmax`` when a mode is over-damped (a stiff, heavily damped bearing): then the explicit step
@@ -300,7 +300,7 @@ def damped_rate(prob: Problem) -> float:
     return max(prob.fmax, float(modes(None, prob.model, km, damped=True).natural_frequencies.max()))
 
 
-def stable_substeps(prob: Problem, integrator: str = "dp5") -> int:
+def stable_substeps(prob: DynamicProblem, integrator: str = "dp5") -> int:
     """Smallest substep count with |λ|max·h ≤ OMEGA_H[integrator], λ the damped system's eigenvalues.
 
     Above the undamped bound 2π·f_max·h ≤ OMEGA_H when a mode is over-damped: a real eigenvalue −|λ| far
@@ -311,7 +311,7 @@ def stable_substeps(prob: Problem, integrator: str = "dp5") -> int:
     return max(1, math.ceil(2 * math.pi * damped_rate(prob) * prob.dt / OMEGA_H[integrator]))
 
 
-def integrate(prob: Problem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
+def integrate(prob: DynamicProblem, substeps: int, store: str | list = "yp", cases=None, parallel: bool = True,
               integrator: str = "dp5", *, stride: int = 1, steady_state_tol: float | None = None) -> np.ndarray:
     """Run the kernel: the stored DOFs of every case at the output samples.
 
@@ -368,7 +368,7 @@ def richardson_error(y_h: np.ndarray, y_ref: np.ndarray, order: int, ratio: floa
     return d / den / abs(ratio ** order - 1.0)
 
 
-def _checked_run(prob: Problem, st: SimulationSettings, store, n_sub: int, auto: bool, check: list[int],
+def _checked_run(prob: DynamicProblem, st: SimulationSettings, store, n_sub: int, auto: bool, check: list[int],
                  parallel: bool):
     """Integrate the cases of ``check`` with the accuracy control; returns (out, n_sub, errors).
 
@@ -407,8 +407,8 @@ def _checked_run(prob: Problem, st: SimulationSettings, store, n_sub: int, auto:
     return out, n_sub, errors
 
 
-def _run_cases(prob: Problem, st: SimulationSettings, store, n_sub: int, auto: bool, parallel: bool, n_cases: int,
-               n_keep: int):
+def _run_cases(prob: DynamicProblem, st: SimulationSettings, store, n_sub: int, auto: bool, parallel: bool,
+               n_cases: int, n_keep: int):
     """All cases at ``n_sub`` substeps with the accuracy check of ``st``: (out, n_sub, errors)."""
     errors: list[float] = []
     if st.accuracy_check == "none":
@@ -427,7 +427,7 @@ def _run_cases(prob: Problem, st: SimulationSettings, store, n_sub: int, auto: b
     return out, n_sub, errors
 
 
-def representative_case(prob: Problem) -> int:
+def representative_case(prob: DynamicProblem) -> int:
     """The case with the lowest Km anywhere (the strongest parametric excitation; first on ties)."""
     return int(np.argmin(prob.tabs[:, :, 0].min(axis=1)))
 

@@ -14,8 +14,7 @@ comparison of every variant, ``docs/fem/validation.md``):
   the gear's static torque at a torsional shear stress of 40 MPa, d = (16·T/(π·τ))^(1/3)
   (:func:`shaft_diameter`), rounded up to the next metric bearing bore (5 mm steps): set A 50 / 60 N m
   → 18.5 / 19.7 mm → 20 mm shafts, r_int = 10 mm for both; set B 50 / 125 N m → 18.5 / 25.2 mm →
-  20 / 30 mm, r_int = 10 / 15 mm.  The FEM fixes the same bore.  (Until SIMULATOR_VERSION 3 set A
-  used 9 mm, a value fitted so that the healthy Km fell within 5 % of the seed; set B's gear 25 mm.)
+  20 / 30 mm, r_int = 10 / 15 mm.  The FEM fixes the same bore.
 * ``root_model = "trochoid"`` — the tooth beam is the rack-generated tooth (ISO 53 profile A,
   cutter tip radius 0.38 modules): involute above the form circle, the trochoid fillet below, fixed on the
   root circle where the fillets meet it.  ``"parallel"`` (lines parallel to the centre line below
@@ -25,9 +24,7 @@ comparison of every variant, ``docs/fem/validation.md``):
   root circle to the contact point's projection on the centre line.
 * ``crack_start = "iso30"`` — the crack starts on the loaded fillet at the point whose tangent makes 30°
   with the tooth centre line (the critical section of ISO 6336-3:2019 for external gears); the PEM, the
-  FEM table and the dataset labels share that geometry (:func:`gearbench.crack.crack_path`).  (Until
-  SIMULATOR_VERSION 5 it was ``"root"``, the root-circle point, from which a 70° crack starts in the
-  tooth gap: now refused.)
+  FEM table and the dataset labels share that geometry (:func:`gearbench.crack.crack_path`).
 
 With these, the healthy single-pair stiffness is within 5 % of the FEM (plane strain, whole gear,
 bore fixed) at every contact point for both sets, and among the variants it is the closest.  It is
@@ -54,10 +51,10 @@ Set B, chosen:
 
 Mesh damping: set A uses the constant Cm = 67 N s/m of the seed; set B ``mesh_damping_ratio``
 ξ with Cm = 2ξ·sqrt(Km·mp·mg/(mp+mg)) (Paper IV).  ξ = 0.0643 was chosen so that the seed's
-1147 N s/m with two pairs in contact was matched at the mean double-zone Km of SIMULATOR_VERSION 2
-(a value taken from the seed).  With the Km of version 3 the same ξ gives about 1090 / 810 N s/m
-for two / one pairs (seed 1147 / 869); the ratio of the seed's two values, which fixes
-Km(double)/Km(single) if they are one ξ, is matched within 2 % (tests/test_dynamics.py).
+1147 N s/m with two pairs in contact was matched at the seed's mean double-zone Km.  With the
+current Km the same ξ gives about 1090 / 810 N s/m for two / one pairs (seed 1147 / 869); the
+ratio of the seed's two values, which fixes Km(double)/Km(single) if they are one ξ, is matched
+within 2 % (tests/test_dynamics.py).
 """
 
 from __future__ import annotations

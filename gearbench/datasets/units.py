@@ -65,7 +65,7 @@ def make_unit(spec: DatasetSpec, index: int) -> Unit:
     n1 = presets.get(spec.preset).pinion.n_teeth
     factors = tuple(float(f) for f in (np.exp(rng.normal(0.0, v.tooth_stiffness_cv, n1))
                                        if v.tooth_stiffness_cv > 0 else np.ones(n1)))
-    # the crack geometry from its own stream, so the dynamic factors above stay those of earlier versions
+    # the crack geometry from its own stream, so the dynamic factors above do not depend on it
     crng = np.random.default_rng([spec.seed, 7927, index])
     cv = v.crack
     tau, ang, k = (float(crng.uniform(*r)) if r[1] > r[0] else float(r[0])

@@ -305,8 +305,7 @@ def stable_substeps(prob: DynamicProblem, integrator: str = "dp5") -> int:
 
     Above the undamped bound 2π·f_max·h ≤ OMEGA_H when a mode is over-damped: a real eigenvalue −|λ| far
     beyond the undamped frequencies (8-DOF models of set A: 32 kHz against 13.8 kHz), for which an explicit
-    step of the undamped bound lies outside the method's stability region (until SIMULATOR_VERSION 5 such
-    a run diverged and was redone at this bound).
+    step of the undamped bound lies outside the method's stability region.
     """
     return max(1, math.ceil(2 * math.pi * damped_rate(prob) * prob.dt / OMEGA_H[integrator]))
 

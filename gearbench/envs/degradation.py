@@ -29,7 +29,7 @@ Model
    vanishing crack has the threshold stress Δσ_e, the endurance limit, and a long crack the
    threshold ΔK_th: the Kitagawa–Takahashi diagram).  Short cracks thus grow below the long-crack
    threshold, long cracks follow Paris' law; a crack at a stress below its threshold is arrested.
-   ``threshold_sif_range`` = 0 gives plain Paris growth (a_EH = 0), the model of earlier versions.
+   ``threshold_sif_range`` = 0 gives plain Paris growth (a_EH = 0).
 
    * ΔK_th (``threshold_sif_range``) = 6.0 MPa√m: Barsom & Rolfe (Fracture and Fatigue Control in
      Structures, 3rd ed. 1999), lower bound of the threshold of martensitic and ferrite–pearlite
@@ -69,8 +69,8 @@ Model
    K_max = F(α)·σ·sqrt(π·a) ≥ K_IC (``fracture_toughness`` = 60 MPa·√m, an assumed value in the range
    commonly quoted for the core of case-carburised gear steels, roughly 50–100 MPa·√m).  The
    critical depth must lie below the mesh-stiffness model's limit hc/sin αc (``ValueError``
-   otherwise); the default, 2.6 mm, is 90 % of that limit for set A (hc from the trochoid root beam of
-   SIMULATOR_VERSION 3 on), so that the crack reaches the depths where the monitored features show it
+   otherwise); the default, 2.6 mm, is 90 % of that limit for set A (hc from the trochoid root beam),
+   so that the crack reaches the depths where the monitored features show it
    at 10 dB (``python experiments/degradation_life.py`` gives the warning time left) before it breaks
    the tooth.
 

@@ -15,6 +15,7 @@ from gearbench.cli import build_parser, main
 from gearbench.envs import cli as envcli
 from gearbench.envs import evaluation as E
 from gearbench.envs import policies as R
+from gearbench.envs import policy_report
 from gearbench.envs.gear_inspection import INSPECT, KEEP, REPLACE, GearInspectionEnv
 
 MEAS = {"revolutions": 3.0, "points_per_mesh": 20, "n_slices": 5}
@@ -216,7 +217,7 @@ def test_cli_table_and_plot(tmp_path):
                "run_to_failure": rec("heuristic", [0.001, 0.002, 0.003]),
                "belief_state": rec("reference", [0.008, 0.0085, 0.0081]),
                "learned": rec("learned", [0.009, 0.0095, 0.0084])}
-    table = envcli._table(records, best="periodic_replacement")
+    table = policy_report.policy_table(records, best="periodic_replacement")
     assert "0.01000 ± 0.00100" in table
     d = np.subtract(records["learned"]["cost_per_hour_episodes"][0],
                     records["periodic_replacement"]["cost_per_hour_episodes"][0])
@@ -225,7 +226,7 @@ def test_cli_table_and_plot(tmp_path):
     assert row in table
     assert "| learned | belief_state (reference) |" in table
     assert "run_to_failure (heuristic)" not in table  # cheaper on these episodes, but not the tuned choice
-    envcli._plot(records, tmp_path / "p.png")
+    policy_report.plot_policies(records, tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 1000
 
 

@@ -113,6 +113,7 @@ def run(config, *, progress: bool = True, scheduler: str | None = None, workers:
         results_folder.claim(cfg.benchmark.results, [MANIFEST], "benchmark.results")
         return _run(cfg, progress, scheduler, workers, jobs, client)
 
+
 def describe_dataset(spec) -> dict:
     """What the leaderboard header says of a dataset: its folder (named by its spec hash) and its conditions.
 
@@ -153,6 +154,8 @@ def preflight(cfg: BenchmarkConfig) -> None:
                     kind = getattr(est, "input_kind", "features")
                     if kind not in ("features", "tsa"):
                         raise ValueError(f"input_kind = {kind!r} is not one of ['features', 'tsa']")
+                except ModuleNotFoundError:  # an optional package: the command names the extra to install
+                    raise
                 except Exception as exc:
                     what = "" if isinstance(exc, (TypeError, ValueError)) else f"{type(exc).__name__}: "
                     at = f" with params {params}" if params else ""

@@ -38,6 +38,7 @@ digit, no ``..``): a label names a folder under ``results``, so nothing may poin
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 from pathlib import Path, PurePath
 
@@ -207,6 +208,6 @@ def load_config(path, *, allow_import: bool = False) -> BenchmarkConfig:
     ``allow_import``: let the config import modules outside gearbench, baselines and the installed
     plug-ins (their code runs).  Without it such an ``import`` is refused before anything is imported.
     """
-    folder = str(Path(path).resolve().parent)
+    folder = os.path.dirname(os.path.abspath(path))  # no file-system call: a bad path is refused below
     return validated_toml(path, BenchmarkConfig, "benchmark config",
                           context={"from_file": True, "allow_import": bool(allow_import), "folder": folder})

@@ -2,13 +2,13 @@
 
     python experiments/fem_validation.py            # prints, and writes docs/fem/validation.md + PNG
 
-Reads the cached FEM results (data/fem/set_A.json, set_B.json, convergence.json, built by
+Reads the cached FEM results (gearbench/data/fem/set_A.json, set_B.json, convergence.json, built by
 experiments/fem_reference.py); the analytic checks and one timing solve need the ``fem`` extra.
 Comparisons are of the single-pair stiffness along the path of contact (what Km is made of):
 FEM pair compliance c_contact,p + c_contact,g + (1 − ν²)/(πEW) (gearbench/fem/reference.py) against
-the default (the FEM table, data/fem/table_*.json, at other contact points and depths than the ones
+the default (the FEM table, gearbench/data/fem/table_*.json, at other contact points and depths than the ones
 compared) and the PEM pair 1/Kh + 1/Ktp + 1/Kfp + 1/Ktg + 1/Kfg under each modelling choice; the cracked
-comparisons for both crack starts (iso30 from data/fem/check_*.json, base from set_*.json).
+comparisons for both crack starts (iso30 from gearbench/data/fem/check_*.json, base from set_*.json).
 """
 
 from __future__ import annotations

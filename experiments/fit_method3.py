@@ -7,9 +7,8 @@ curve h_a + (hq − h_a)·P(s)^γ (gearbench/stiffness/tooth.py).  The seed chos
 to fit the results obtained using FEM"; here the exponent γ is fitted, under the default modelling
 choices of the preset, to the FEM's change of the single-pair stiffness along the path of contact
 (set A, plane strain) for the same crack: the default crack, from the ISO 6336-3 30° tangent point at 70°
-(data/fem/check_A.json, healthy from data/fem/set_A.json at the same 16 points; until SIMULATOR_VERSION 5
-the fit compared a root-circle PEM crack with a base-circle FEM crack), at the seed's crack cases B, C, D
-(0.6, 1.2, 1.8 mm),
+(gearbench/data/fem/check_A.json, healthy from gearbench/data/fem/set_A.json at the same 16 points), at the
+seed's crack cases B, C, D (0.6, 1.2, 1.8 mm),
 minimising the RMS difference in percentage points over γ ∈ (0.1, 1] (γ > 1 would make Km jump at q0 = 0),
 and checked at the other depths.  The result is
 the calibrated constant ``METHOD3_CALIBRATED_EXPONENT``; a test refits and compares.

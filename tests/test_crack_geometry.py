@@ -24,7 +24,7 @@ from gearbench.stiffness.tooth import ToothBeam
 PRESETS = ("A", "B")
 #: every start rule and the ends of the per-unit start range (tangent angles in rad)
 STARTS = ("iso30", "base", "root", math.radians(25.0), math.radians(35.0))
-#: the largest dataset depth (experiments/leaderboard.toml: 2.4 mm, set A); set B: its table's largest check depth
+#: the largest dataset depth (the built-in leaderboard config: 2.4 mm, set A); set B: its table's largest check depth
 LARGEST = {"A": 2.4e-3, "B": 1.6e-3}
 
 

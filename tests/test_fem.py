@@ -1,5 +1,5 @@
 """The finite-element reference (gearbench.fem): analytic checks, the generated tooth, one small solve,
-and the cached results (data/fem) against their inputs and against the potential-energy method."""
+and the cached results (gearbench/data/fem) against their inputs and against the potential-energy method."""
 
 import importlib.util
 import math
@@ -119,7 +119,7 @@ def test_fem_cache_detects_a_changed_input():
 
 
 def test_fem_mesh_converged_within_one_percent():
-    """Mesh convergence (data/fem/convergence.json): the reference mesh (refinement 1) is within 1 %
+    """Mesh convergence (gearbench/data/fem/convergence.json): the reference mesh (refinement 1) is within 1 %
     of the finest (4×) for the healthy and the 1.2 mm tooth at every contact point."""
     data = R.load("convergence")
     for d in (0.0, 1.2):
@@ -130,9 +130,9 @@ def test_fem_mesh_converged_within_one_percent():
 
 @pytest.mark.parametrize("name", ["A", "B"])
 def test_default_pem_within_5_percent_of_the_fem(name):
-    """Physical validation against our FEM (plane strain, data/fem): the default potential-energy
+    """Physical validation against our FEM (plane strain, gearbench/data/fem): the default potential-energy
     single-pair stiffness is within 5 % of the FEM's at every one of the 16 contact points of the
-    path of contact (issue 13 acceptance; achieved: see docs/fem/validation.md)."""
+    path of contact (achieved: see docs/fem/validation.md)."""
     data = R.load(f"set_{name}")
     system = gb.presets.get(name)
     s = np.asarray(data["cases"][0]["s"])

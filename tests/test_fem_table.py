@@ -1,10 +1,10 @@
 """The FEM-tabulated stiffness path (``method="fem"``, the default) against FEM solutions it was not built from.
 
 Physical validation against our FEM (gearbench.fem: plane strain, whole gear, frictionless crack-face contact):
-``data/fem/check_*.json`` and ``data/fem/set_*.json`` hold solutions at 16 contact points and crack depths that
-are not the table's (17 points; depths between the held-out ones), so the checks test the interpolation in
-the contact point, the depth and (off-node cases) the start tangent and the crack angle.  Tolerances: the
-acceptance of the path (1 percentage point of the pair-stiffness change, 1 % of the healthy pair, 5 % of each
+``gearbench/data/fem/check_*.json`` and ``gearbench/data/fem/set_*.json`` hold solutions at 16 contact points
+and crack depths that are not the table's (17 points; depths between the held-out ones), so the checks test the
+interpolation in the contact point, the depth and (off-node cases) the start tangent and the crack angle.  Tolerances:
+the acceptance of the path (1 percentage point of the pair-stiffness change, 1 % of the healthy pair, 5 % of each
 healthy term) where the achieved error is within a factor 10 of it; tighter bounds, about 10× the achieved
 error, where it is far smaller (quoted per test, from ``python experiments/fem_validation.py``).
 """
@@ -71,7 +71,8 @@ def test_crack_change_matches_held_out_fem(name, start):
 
 @pytest.mark.parametrize("name", ["A", "B"])
 def test_variation_between_the_arms_matches_fem(name):
-    """Start tangent and crack angle off the table's nodes (data/fem/check_*.json off-node cases): within 2 pp.
+    """Start tangent and crack angle off the table's nodes (the off-node cases of gearbench/data/fem/check_*.json):
+    within 2 pp.
 
     The variation surface is first order (the two arm corrections added, no cross term; set B's arms at three
     depths): achieved 1.5 pp at its worst (set B, 33°/66°, 1.8 mm, at the tip contact), so the bound is 2 pp,

@@ -37,7 +37,10 @@ A relative path is relative to (:attr:`BenchmarkConfig.base`):
 Without ``datasets_root`` the datasets go to ``<cache folder>/datasets``, shared by every config (a dataset
 folder is named by the hash of its spec, so configs declaring the same dataset share it).
 A config read from a file may ``import`` only modules of gearbench, baselines and installed plug-ins
-unless the caller allows it (``load_config(path, allow_import=True)``, ``gearbench run --allow-import``).
+unless the caller allows it (``load_config(path, allow_import=True)``, ``gearbench run --allow-import``);
+a module beside the config file (``mymodels.py`` next to it) is then found without a PYTHONPATH.
+An imported class serves detection and depth tasks unless it declares ``task_kinds = ("detect",)`` (or
+``("depth",)``); :func:`gearbench.bench.runner.preflight` checks every model on its tasks before a run.
 
 Names and labels are *plain names* (letters, digits and ``_ . : + = -``, starting with a letter or
 digit, no ``..``): a label names a folder under ``results``, so nothing may point outside it.
@@ -45,7 +48,9 @@ digit, no ``..``): a label names a folder under ``results``, so nothing may poin
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
 from pathlib import Path, PurePath
 
 from pydantic import (
@@ -185,7 +190,10 @@ class BenchmarkConfig(BaseModel):
     def _references(self, info: ValidationInfo):
         context = info.context or {}
         for i, t in enumerate(self.tasks):
-            task_registry.get(t.name)
+            try:
+                task_registry.get(t.name)
+            except ValueError as exc:
+                raise ValueError(f"tasks[{i}].name: {exc}") from None
             if t.dataset not in self.datasets:
                 raise ValueError(f"tasks[{i}].dataset = {t.dataset!r} is not one of the declared datasets "
                                  f"{sorted(self.datasets)}")
@@ -200,6 +208,8 @@ class BenchmarkConfig(BaseModel):
         seen = set()
         for i, m in enumerate(self.models):
             if m.import_ is not None and context.get("from_file"):  # checked before anything is imported
+                if context.get("allow_import"):
+                    _beside_config(m.import_, context.get("folder"))
                 check_import_allowed(f"models[{i}]", m.import_, bool(context.get("allow_import")))
             try:
                 model_registry.resolve(m.name, m.params, m.import_)
@@ -217,6 +227,22 @@ class BenchmarkConfig(BaseModel):
                 raise ValueError(f"models[{i}]: the model {m.display!r} is listed twice (give a 'label')")
             seen.add(folder)
         return self
+
+
+def _beside_config(import_path: str, folder: str | None) -> None:
+    """Make a module that sits beside the config file importable (its folder appended to ``sys.path``).
+
+    ``import = "mymodels:MyDetector"`` then finds ``mymodels.py`` (or a package ``mymodels/``) in the
+    config's folder without a PYTHONPATH; an installed module of the same name still comes first.
+    """
+    top = str(import_path).partition(":")[0].split(".")[0]
+    if not folder or not top.isidentifier() or top in sys.modules:
+        return
+    here = Path(folder)
+    beside = (here / f"{top}.py").is_file() or (here / top / "__init__.py").is_file()
+    if beside and str(here) not in sys.path and importlib.util.find_spec(top) is None:
+        sys.path.append(str(here))
+        importlib.invalidate_caches()
 
 
 def _folder_name(display: str) -> str:
@@ -240,7 +266,8 @@ def load_config(path, *, allow_import: bool = False) -> BenchmarkConfig:
             path, builtin = paths.resolve_config(text)
         except FileNotFoundError as exc:
             raise ValueError(str(exc)) from None
+    folder = os.path.dirname(os.path.abspath(path))  # no file-system call: a bad path is refused below
     cfg = validated_toml(path, BenchmarkConfig, "benchmark config",
-                         context={"from_file": True, "allow_import": bool(allow_import)})
+                         context={"from_file": True, "allow_import": bool(allow_import), "folder": folder})
     cfg._base = paths.cache_dir() if builtin else Path(path).parent
     return cfg

@@ -128,7 +128,8 @@ def _build_one(spec_json: str, folder: str, shard: int, parallel: bool = False) 
 
 
 def build(spec: DatasetSpec, root=paths.DEFAULT_CACHE, *, workers: int | None = None,
-          scheduler: str | None = None, client=None, progress: bool = True, max_bytes: float | None = None) -> Path:
+          scheduler: str | None = None, client=None, progress: bool = True, max_bytes: float | None = None,
+          root_option: str = "--root") -> Path:
     """Build, finish or repair ``spec`` under ``root``; return the dataset folder.
 
     ``root``: a folder; by default ``<cache folder>/datasets`` (:func:`gearbench.paths.cache_dir`).
@@ -143,6 +144,8 @@ def build(spec: DatasetSpec, root=paths.DEFAULT_CACHE, *, workers: int | None = 
         process pays seconds of start-up: ``docs/dynamics/datasets_perf.txt``).
     scheduler : address of a Dask distributed scheduler (or pass ``client``).
     max_bytes : size limit of the dataset (default :func:`max_dataset_bytes`).
+    root_option : how the caller names ``root`` in a storage error's advice (``gearbench run``: the
+        config's ``benchmark.datasets_root``).
     """
     folder = Path(paths.cache_or(root, "datasets")) / spec.folder_name
     try:
@@ -150,7 +153,7 @@ def build(spec: DatasetSpec, root=paths.DEFAULT_CACHE, *, workers: int | None = 
     except DatasetStorageError:
         raise
     except OSError as exc:
-        raise _storage_error(exc, folder) from exc
+        raise _storage_error(exc, folder, root_option) from exc
 
 
 def _build(spec, folder, workers, scheduler, client, progress, max_bytes) -> Path:

@@ -198,7 +198,14 @@ def table_key(ds) -> dict:
 
 
 def featurize(ds, *, progress: bool = True):
-    """Feature table of every recording of a :class:`gearbench.datasets.Dataset` (cached)."""
+    """Feature table of every recording of a :class:`gearbench.datasets.Dataset` (cached).
+
+    A field-tier dataset is order-tracked from its tachometer first (:mod:`.field_features`).
+    """
+    if getattr(ds.spec, "tier", "ideal") == "field":
+        from .field_features import field_featurize
+
+        return field_featurize(ds, progress=progress)
     import pandas as pd
     from tqdm import tqdm
 

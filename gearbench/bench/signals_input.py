@@ -7,6 +7,8 @@ tachometer's zero (time-synchronous average), and the mesh harmonics are removed
 domain (the classical residual: what remains is the once-per-revolution pattern of a damaged
 tooth plus noise).  Angle 0 is where the cracked tooth enters mesh, so recordings of every speed
 and random phase line up.  Like the feature table, each row depends on its own recording only.
+A field-tier dataset's rows are order-tracked from their tachometer instead
+(:func:`gearbench.bench.field_features.field_tsa_matrix`).
 """
 
 from __future__ import annotations
@@ -57,6 +59,10 @@ def tsa_matrix(ds: Dataset, points_per_rev: int = 512) -> np.ndarray:
     from .featurize import FEATURES_VERSION
 
     points_per_rev = v.integer("points_per_rev", points_per_rev, lo=8)
+    if getattr(ds.spec, "tier", "ideal") == "field":   # order-tracked from the tachometer
+        from .field_features import field_tsa_matrix
+
+        return field_tsa_matrix(ds, points_per_rev)
     key = cache.cache_key(ds, "tsa_residual", {"points_per_rev": points_per_rev, "interpolation": "linear",
                                                "removed": "mean and mesh harmonics"}, FEATURES_VERSION)
     path = cache.cache_path(ds.folder, "tsa_residual", key, ".npz")

@@ -46,11 +46,11 @@ _NO_PEAK = "block(s) with a peak"
 
 
 def window_revolutions(spec) -> int:
-    """Whole revolutions of the TSA window of a field spec: ``revolutions − EDGE_REVOLUTIONS`` (>= 3)."""
+    """Whole revolutions of the TSA window of a field spec: ``revolutions − EDGE_REVOLUTIONS`` (>= 2)."""
     r = int(spec.revolutions) - EDGE_REVOLUTIONS
-    if r < 3:
+    if r < 2:
         raise ValueError(f"dataset {spec.name}: revolutions = {spec.revolutions} is too short for the field tier's "
-                         f"order tracking: it needs >= {3 + EDGE_REVOLUTIONS} (>= 4 tachometer pulses, "
+                         f"order tracking: it needs >= {2 + EDGE_REVOLUTIONS} (>= 4 tachometer pulses, "
                          f"{EDGE_REVOLUTIONS} revolutions for the first and last pulse)")
     return r
 

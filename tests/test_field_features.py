@@ -137,6 +137,6 @@ def test_order_tracked_residual_is_invariant_to_speed_fluctuation():
 def test_field_tier_refuses_records_too_short_for_the_tachometer():
     from gearbench.bench.field_features import window_revolutions
 
-    with pytest.raises(ValueError, match="revolutions = 4"):
-        window_revolutions(D.DatasetSpec(**{**FIELD, "revolutions": 4}))
-    assert window_revolutions(D.DatasetSpec(**FIELD)) == 3
+    with pytest.raises(ValueError, match="revolutions = 5"):
+        window_revolutions(D.DatasetSpec(**{**FIELD, "revolutions": 5}))
+    assert window_revolutions(D.DatasetSpec(**FIELD)) == 2

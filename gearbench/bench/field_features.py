@@ -10,10 +10,12 @@ and goes through the path ``gearbench score`` uses for measured recordings:
 2. angular resampling of the first sensor channel to ``POINTS_PER_REV`` samples per pinion revolution
    (cubic spline; :func:`gearbench.recordings.speed.resample_channel`), revolutions starting at the
    tachometer mark (θ = 0 mod 2π, where tooth 0, the cracked one, enters mesh);
-3. one window of the first ``revolutions − 3`` whole revolutions (the record holds ``revolutions``
-   at the nominal speed; its first and last pulses fall anywhere in the first and last revolution,
-   and the speed may be a few percent lower, so that many whole revolutions always lie between
-   them): :func:`gearbench.recordings.features.window_features` gives the standard statistics of
+3. one window of the first ``revolutions − 4`` whole revolutions.  The record holds ``revolutions``
+   at the nominal speed; the angle is known from the first to the last pulse only, and a whole
+   revolution starts at a mark: up to one revolution is lost before the first mark inside the
+   track, one after the last pulse, one because the last grid revolution must end inside the track,
+   and one to a speed a few percent below nominal (slip, drift).
+   :func:`gearbench.recordings.features.window_features` gives the standard statistics of
    the raw signal, its TSA over those whole revolutions, difference and residual signals, the
    sidebands and the segment-STFT drops (band :data:`.featurize.STFT_BAND`), all in orders;
 4. the diagnostic features of the ideal table (:class:`gearbench.features.DiagnosticFeatures`) on
@@ -41,7 +43,7 @@ from . import cache
 #: per revolution of 51.2 kHz at 2400 rpm)
 POINTS_PER_REV = 2048
 #: revolutions of a record beyond the whole revolutions it is sure to hold between its first and last pulses
-EDGE_REVOLUTIONS = 3
+EDGE_REVOLUTIONS = 4
 _NO_PEAK = "block(s) with a peak"
 
 
@@ -51,7 +53,7 @@ def window_revolutions(spec) -> int:
     if r < 2:
         raise ValueError(f"dataset {spec.name}: revolutions = {spec.revolutions} is too short for the field tier's "
                          f"order tracking: it needs >= {2 + EDGE_REVOLUTIONS} (>= 4 tachometer pulses, "
-                         f"{EDGE_REVOLUTIONS} revolutions for the first and last pulse)")
+                         f"{EDGE_REVOLUTIONS} revolutions lost to the pulses' places and the speed)")
     return r
 
 

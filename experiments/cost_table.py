@@ -19,6 +19,7 @@ least the CPU / 2.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from collections import defaultdict
@@ -109,7 +110,13 @@ def main(argv=None) -> int:
     ap.add_argument("--project-units", type=float, default=None, help="project to this many times the units")
     ap.add_argument("--project-seeds", type=int, default=3, help="repetitions of the projection")
     args = ap.parse_args(argv)
-    records, manifest = load_results(args.results)
+    try:
+        records, manifest = load_results(args.results)
+    except ValueError:          # a run still going (or stopped): no manifest yet, read the records written so far
+        records = [json.loads(p.read_text()) for p in sorted(Path(args.results).rglob("seed*.json"))]
+        manifest = {"benchmark": f"{args.results} (partial: no run manifest)", "created": "—", "timings": {}}
+        if not records:
+            raise SystemExit(f"{args.results}: no records") from None
     try:
         from gearbench.bench.track_comparison import dataset_specs
 

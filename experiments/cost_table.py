@@ -2,7 +2,7 @@
 
     python experiments/cost_table.py [--results results/leaderboard] [--datasets-root cache/datasets]
                                      [--out docs/leaderboard/cost.md]
-                                     [--project-units 4 --project-seeds 3]
+                                     [--project-units 4 --project-seeds 3 --config CONFIG --build-cpu S]
 
 Reads the records named by the run manifest of ``--results`` and writes a markdown table of the CPU seconds
 (``cpu_time_s``: every thread of the fitting process) and wall seconds (``wall_time_s``) per record, by model
@@ -10,10 +10,14 @@ and task (``task@dataset``: the dataset says the track), summed over repetitions
 task and by track, and the run's dataset-and-feature build CPU (from the manifest's timings).
 
 ``--project-units r --project-seeds s`` adds the cost of the same config with ``r`` times as many units (each
-dataset ``r`` times the recordings) and ``s`` repetitions: a record's CPU is scaled by r^k with the exponent k of
-its model's measured growth with the training set (:data:`EXPONENTS`), the build CPU by r (one simulation per
-recording), and everything by s / (repetitions measured); the wall time with ``--jobs 2`` on 2 cores is at
-least the CPU / 2.
+dataset ``r`` times the recordings) and ``s`` repetitions: each (model, task, track)'s mean CPU per record is
+scaled by r^k with the exponent k of its model's measured growth with the training set (:data:`EXPONENTS`) and
+by s; the build CPU (``--build-cpu`` or the manifest's) by r (one simulation per recording), once; the wall
+time with ``--jobs 2`` on 2 cores is at least the CPU / 2.  A (model, task) measured on one track only (a
+scaled run stopped early) counts at that cost on the other track; ``--config`` keeps only the (model, task)
+pairs that config declares (a resized config measured by a run of the previous one); ``--dataset-scale
+NAME=F`` scales the records of ideal dataset NAME and its field partner by F more (F the ratio of recordings
+per unit of the resized config to the measured one).
 """
 
 from __future__ import annotations
@@ -28,15 +32,14 @@ from pathlib import Path
 from gearbench._io import write_text
 from gearbench.bench.runner import load_results
 
-#: growth of a record's CPU with the training set, cost ∝ n^k, measured on the ideal leaderboard run of
-#: SIMULATOR_VERSION 6 (docs/leaderboard/leaderboard.md, fit+predict s, one repetition): detect on `main`
-#: (20,736 recordings) against monitor on `monitoring` (3,840), ratio 5.4 in recordings: MiniRocket 1118 s vs
-#: 22.8 s (k = ln 49 / ln 5.4 = 2.3: its ridge classifier's cross-validation on 9,996 features), the CNN 510 s vs
-#: 22.3 s (k = 1.9), the random forest 126 s vs 20.1 s (k = 1.1); QUANT, run on `monitoring` only there, its
-#: 200 unpruned extra trees n·log n (k = 1.1); every other model linear (k = 1), a slight overestimate for the
-#: threshold detectors (their cost is mostly fixed).
-EXPONENTS = {"minirocket": 2.3, "minirocket_depth": 2.3, "cnn": 1.9, "cnn_depth": 1.9, "random_forest": 1.1,
-             "quant": 1.1}
+#: growth of a record's CPU with the training set, cost ∝ n^k, from two measured sizes of the ideal `detect` task:
+#: the leaderboard run of SIMULATOR_VERSION 6 (96 units, 20,736 recordings; docs/leaderboard/leaderboard.md's
+#: fit+predict s at that run's CPU/wall ratio 3626/4847) against the quarter-scale run of the sized config (12
+#: units, 1,440 recordings; its records' cpu_time_s), n ratio 14.4: MiniRocket 836 vs 9.25 CPU s, k = ln 90 / ln 14.4
+#: = 1.7 (its ridge classifier's cross-validation on 9,996 features grows faster than n); the CNN (k = 0.9), the
+#: random forest (0.9) grow at most linearly, HGB (0.1) and condnorm (< 0, a fixed cost) far less: k = 0.5 for
+#: those two and k = 1 for every other model, overestimates all.
+EXPONENTS = {"minirocket": 1.7, "minirocket_depth": 1.7, "hgb": 0.5, "condnorm": 0.5}
 
 
 def _f(x, nd=1) -> str:
@@ -60,7 +63,7 @@ def cost_rows(records, specs) -> dict:
     return out
 
 
-def markdown(rows: dict, manifest: dict, project: tuple | None = None) -> str:
+def markdown(rows: dict, manifest: dict, project: tuple | None = None, pairs: dict | None = None) -> str:
     tm = manifest.get("timings", {})
     n_seeds = len({s for v in rows.values() for s in v["seeds"]}) or 1
     total = sum(v["cpu"] for v in rows.values())
@@ -86,19 +89,42 @@ def markdown(rows: dict, manifest: dict, project: tuple | None = None) -> str:
     for (m, t, tr), v in sorted(rows.items(), key=lambda kv: -kv[1]["cpu"]):
         out.append(f"| {m} | {t} | {tr} | {v['n']} | {_f(v['cpu'] / v['n'], 2)} | {_f(v['wall'] / v['n'], 2)} |")
     if project is not None:
-        r, s = project
-        fit = sum(v["cpu"] * r ** EXPONENTS.get(k[0].split(":")[0], 1.0) for k, v in rows.items()) * s / n_seeds
-        build = float(tm.get("build_cpu_s", math.nan)) * r
-        by_model = defaultdict(float)
-        for k, v in rows.items():
-            by_model[k[0]] += v["cpu"] * r ** EXPONENTS.get(k[0].split(":")[0], 1.0) * s / n_seeds
-        top = ", ".join(f"{m} {c:,.0f}" for m, c in sorted(by_model.items(), key=lambda kv: -kv[1])[:6])
-        out += ["", f"**Projection** to {r:g}× the units and {s} repetition(s) (record CPU × r^k, k of `EXPONENTS` "
-                "in experiments/cost_table.py; build CPU × r, once: datasets and features are shared by the "
-                f"repetitions): "
-                f"fitting {fit:,.0f} CPU s ({top}), build {build:,.0f} CPU s, total {fit + build:,.0f} CPU s = "
-                f"{(fit + build) / 2 / 60:.1f} min with `--jobs 2` on 2 cores if both stay busy."]
+        out += ["", projection(rows, tm, project[:2], pairs or {}, n_seeds, project[2] if len(project) > 2 else None)]
     return "\n".join(out) + "\n"
+
+
+def projection(rows: dict, tm: dict, project: tuple, pairs: dict, n_seeds: int, scale: dict | None = None) -> str:
+    """The projected cost (module docstring); a (model, task) measured on one track only counts its cost on both.
+
+    ``pairs``: {field dataset: ideal dataset} (:func:`gearbench.bench.track_comparison.pair_datasets`).
+    """
+    r, s = project
+    measured = {}
+    for (m, t, tr), v in rows.items():
+        task, ds = t.split("@")
+        measured[(m, task, pairs.get(ds, ds), tr)] = v["cpu"] / v["n"]
+    keys = {(m, task, base) for (m, task, base, _) in measured}
+    by_model, imputed = defaultdict(float), 0
+    scale = scale or {}
+    for m, task, base in keys:
+        k = EXPONENTS.get(m.split(":")[0], 1.0)
+        rr = r * scale.get(base, 1.0)
+        tracks = ("ideal", "field") if pairs else ("ideal",)
+        for tr in tracks:
+            c = measured.get((m, task, base, tr))
+            if c is None:
+                c = measured[(m, task, base, "field" if tr == "ideal" else "ideal")]
+                imputed += 1
+            by_model[m] += c * rr ** k * s
+    fit = sum(by_model.values())
+    build = float(tm.get("build_cpu_s", math.nan)) * r
+    top = ", ".join(f"{m} {c:,.0f}" for m, c in sorted(by_model.items(), key=lambda kv: -kv[1])[:6])
+    extra = "".join(f", {d} × {f:g} more recordings per unit" for d, f in sorted(scale.items()))
+    return (f"**Projection** to {r:g}× the units{extra} and {s} repetition(s) (record CPU × r^k, k of `EXPONENTS` in "
+            "experiments/cost_table.py; build CPU × r, once: datasets and features are shared by the repetitions; "
+            f"{imputed} (model, task) record(s) measured on one track only counted at that cost on the other): "
+            f"fitting {fit:,.0f} CPU s ({top}), build {build:,.0f} CPU s, total {fit + build:,.0f} CPU s = "
+            f"{(fit + build) / 2 / 60:.1f} min with `--jobs 2` on 2 cores if both stay busy.")
 
 
 def main(argv=None) -> int:
@@ -109,6 +135,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="docs/leaderboard/cost.md", help="markdown file to write")
     ap.add_argument("--project-units", type=float, default=None, help="project to this many times the units")
     ap.add_argument("--project-seeds", type=int, default=3, help="repetitions of the projection")
+    ap.add_argument("--dataset-scale", action="append", default=[], metavar="NAME=F",
+                    help="recordings per unit of the ideal dataset NAME (and its field partner) times F")
+    ap.add_argument("--config", default=None, help="project only the (model, task) pairs this config declares")
+    ap.add_argument("--build-cpu", type=float, default=None, help="build CPU s of the measured run (default: manifest)")
     args = ap.parse_args(argv)
     try:
         records, manifest = load_results(args.results)
@@ -117,14 +147,24 @@ def main(argv=None) -> int:
         manifest = {"benchmark": f"{args.results} (partial: no run manifest)", "created": "—", "timings": {}}
         if not records:
             raise SystemExit(f"{args.results}: no records") from None
-    try:
-        from gearbench.bench.track_comparison import dataset_specs
+    from gearbench.bench.track_comparison import dataset_specs, pair_datasets
 
+    try:
         specs = dataset_specs(records, args.datasets_root)
     except ValueError:
         specs = {}
-    project = None if args.project_units is None else (args.project_units, args.project_seeds)
-    text = markdown(cost_rows(records, specs), manifest, project)
+    if args.build_cpu is not None:
+        manifest.setdefault("timings", {})["build_cpu_s"] = args.build_cpu
+    scale = {a.split("=")[0]: float(a.split("=")[1]) for a in args.dataset_scale}
+    project = None if args.project_units is None else (args.project_units, args.project_seeds, scale)
+    rows = cost_rows(records, specs)
+    if args.config is not None:
+        from gearbench.bench.config import load_config
+
+        allowed = {m.display: m.tasks for m in load_config(args.config).models}
+        rows = {k: v for k, v in rows.items() if k[0] in allowed
+                and (allowed[k[0]] is None or k[1].split("@")[0] in allowed[k[0]])}
+    text = markdown(rows, manifest, project, pair_datasets(specs))
     from gearbench.dynamics import SIMULATOR_VERSION
 
     cmd = "python experiments/cost_table.py" + ("" if project is None else

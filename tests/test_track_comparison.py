@@ -90,3 +90,23 @@ def test_kendall_tau_matches_the_pair_count():
     for _ in range(5):
         a, b = rng.standard_normal(7), rng.standard_normal(7)
         assert track_comparison.kendall_tau(a, b) == pytest.approx(_tau_by_count(a, b))
+
+
+def test_cost_projection_scales_by_the_model_exponent():
+    """experiments/cost_table.py: a record's CPU grows by r^k (MiniRocket k = 1.7, a threshold k = 1), times the
+    repetitions; a pair measured on one track only counts at that cost on the other; the build grows by r."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "experiments" / "cost_table.py"
+    spec = importlib.util.spec_from_file_location("cost_table", path)
+    ct = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ct)
+    rows = {("minirocket", "detect@main", "ideal"): {"cpu": 10.0, "wall": 20.0, "n": 1, "seeds": {0}},
+            ("minirocket", "detect@main_field", "field"): {"cpu": 6.0, "wall": 9.0, "n": 1, "seeds": {0}},
+            ("threshold:raw_rms", "detect@main", "ideal"): {"cpu": 1.0, "wall": 1.0, "n": 1, "seeds": {0}}}
+    text = ct.projection(rows, {"build_cpu_s": 100.0}, (4.0, 3), {"main_field": "main"}, 1)
+    fit = (10.0 + 6.0) * 4 ** 1.7 * 3 + 2 * 1.0 * 4 * 3
+    assert f"fitting {fit:,.0f} CPU s" in text
+    assert "build 400 CPU s" in text
+    assert "1 (model, task) record(s) measured on one track only" in text

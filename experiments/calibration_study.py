@@ -46,7 +46,7 @@ import numpy as np
 from scipy.stats import norm
 
 from gearbench._io import write_text
-from gearbench.bench import metrics, verdicts
+from gearbench.bench import metrics, refit, verdicts
 from gearbench.bench.tasks import Task
 
 REGIMES = {"none": (0.0, 1), "moderate": (1.0, 1), "dominant": (4.0, 1), "refit": (1.0, 3)}
@@ -122,7 +122,7 @@ def one_simulation(args) -> dict:
     y = np.tile(y1, n_reps)
     rep = np.repeat(np.arange(n_reps), unit1.size)
     fold = np.concatenate([p[0][unit1] for p in proto])
-    boot = metrics.UnitBootstrap(np.arange(n_units), n_boot=n_boot, seed=sim, repetitions=n_reps)
+    boot = metrics.UnitBootstrap(np.arange(n_units), n_boot=n_boot, seed=sim)
     col = boot.columns(unit)
     mu = mu_for(a)
     out = {}
@@ -133,22 +133,23 @@ def one_simulation(args) -> dict:
         return np.concatenate([base + m * y1 for m in mus]), mus
 
     def covered(stat, truth, name):
-        point, reps = boot.replicates(stat)
-        lo, hi = metrics.interval(reps)
+        _point, lo, hi, rep_points, unit_reps = refit.score_interval(stat, boot.counts, n_reps)
         out[name] = bool(lo <= truth <= hi)
-        return point, reps
+        return rep_points, unit_reps
 
-    # 1. AUROC of a detector in this regime (with refit noise in the refit regime)
-    s, mus = score_of(a, mu, REFIT_SD if n_reps > 1 else 0.0)
-    auc_truth = float(np.mean(norm.cdf(mus / math.sqrt(2 * a * a + 2))))
-    _, rep_a = covered(metrics.BetweenUnitAUROC(y, s, fold, col, n_units, rep), auc_truth, "auroc")
+    refit_sd = REFIT_SD if n_reps > 1 else 0.0
+    # 1. AUROC of a detector in this regime (with refit noise in the refit regime); the estimand is the
+    # expectation over new units and over refits: E Φ(μ_r / σ) = Φ(μ / √(σ² + τ²)), μ_r ~ N(μ, τ²)
+    s, _mus = score_of(a, mu, refit_sd)
+    auc_truth = float(norm.cdf(mu / math.sqrt(2 * a * a + 2 + refit_sd**2)))
+    stat_a = metrics.BetweenUnitAUROC(y, s, fold, col, n_units, rep)
+    covered(stat_a, auc_truth, "auroc")
     covered(metrics.StratifiedAUROC(y, s, fold, col, n_units, rep), auc_truth, "auroc_all_pairs (old)")
-    # 2. paired difference against a unit-insensitive detector of the same true AUROC
+    # 2. paired difference against a unit-insensitive detector of the same true AUROC (no refit noise)
     s0, _mus0 = score_of(0.0, mu_for(0.0), 0.0)
-    _p0, rep_0 = boot.replicates(metrics.BetweenUnitAUROC(y, s0, fold, col, n_units, rep))
+    stat_0 = metrics.BetweenUnitAUROC(y, s0, fold, col, n_units, rep)
     d_truth = auc_truth - float(norm.cdf(mu_for(0.0) / math.sqrt(2)))
-    lo, hi = metrics.interval(rep_a - rep_0)
-    out["paired difference"] = bool(lo <= d_truth <= hi)
+    covered(lambda C, W=None: stat_a(C, W) - stat_0(C, W), d_truth, "paired difference")
     # 3. deployed rates, calibration units resampled
     if n_reps == 1:
         cal = {}
@@ -163,16 +164,19 @@ def one_simulation(args) -> dict:
             covered(metrics.DeployedRate(s, y, fold, col, n_units, cal, fpr, rep), tpr_t, f"TPR @ deployed {tag}")
     # 4. 22 chance detectors: any false "beats" under the simultaneous band
     sens = [(0.0, 1.0, 4.0, a)[k % 4] for k in range(N_CHANCE)]
-    points, reps = [], []
+    points, reps, per_rep, marginal = [], [], [], []
     for a_k in sens:
-        sc, _ = score_of(a_k, 0.0, REFIT_SD if n_reps > 1 else 0.0)
-        p, r = boot.replicates(metrics.BetweenUnitAUROC(y, sc, fold, col, n_units, rep))
+        sc, _ = score_of(a_k, 0.0, refit_sd)
+        p, lo, hi, rp, ur = refit.score_interval(metrics.BetweenUnitAUROC(y, sc, fold, col, n_units, rep),
+                                                 boot.counts, n_reps)
         points.append(p)
-        reps.append(r)
+        reps.append(ur)
+        per_rep.append(rp)
+        marginal.append(not lo <= 0.5 <= hi)
     res = verdicts.claims([str(k) for k in range(N_CHANCE)], points, np.column_stack(reps), 1,
-                          verdicts.MARGINS["auroc"], df=n_units - 1)
+                          verdicts.MARGINS["auroc"], df=n_units - 1, rep_points=np.column_stack(per_rep), seed=sim)
     out["_false_beats"] = any(v in ("better", "worse") for v in res["pairs"].values())
-    out["_marginal_false"] = any(not lo <= 0.5 <= hi for lo, hi in (metrics.interval(r) for r in reps))
+    out["_marginal_false"] = any(marginal)
     out["_best_point"] = float(max(points))
     return out
 

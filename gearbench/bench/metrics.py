@@ -59,6 +59,8 @@ from scipy.stats import rankdata
 TARGET_FPRS = (0.01, 0.05)
 #: TPR a crack level needs to count as detected
 DETECT_TPR = 0.9
+#: repetition weights asking a statistic for every repetition alone: ``statistic(C, EACH)`` is (resamples, reps)
+EACH = "each"
 
 
 # -- plain scores ------------------------------------------------------------------------------
@@ -253,7 +255,9 @@ def _reps(repetition, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _combine(per_rep: np.ndarray, W) -> np.ndarray:
-    """Mean over repetitions (columns) of ``per_rep`` with weights ``W`` (None: equal)."""
+    """Mean over repetitions (columns) of ``per_rep`` with weights ``W`` (None: equal; ``EACH``: every column)."""
+    if isinstance(W, str) and W == EACH:
+        return per_rep
     if per_rep.shape[1] == 1:
         return per_rep[:, 0]
     if W is None:

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import metrics
+from . import metrics, refit
 
 #: equivalence margins δ per score (the largest difference called negligible), in the score's unit
 MARGINS = {"auroc": 0.01, "auroc_all_pairs": 0.01, "mae_mm": 0.02, "mae_cl_points": 1.0}
@@ -51,22 +51,37 @@ class Band:
     """Simultaneous bands of all pairwise differences ``points[i] − points[j]`` of a family."""
 
     diff: np.ndarray  # (m, m) point differences
-    se: np.ndarray  # (m, m) bootstrap standard errors
-    crit: float  # critical value c of the max-T statistic
+    se: np.ndarray  # (m, m) standard errors (with the refit component when there are repetitions)
+    crit: float  # critical value c of the max-T statistic, carried to t at the units' df
     alpha: float
+    crit_pair: np.ndarray | None = None  # (m, m) per-pair critical values (Satterthwaite df), else ``crit``
+    df: np.ndarray | None = None  # (m, m) per-pair degrees of freedom
+
+    @property
+    def half(self) -> np.ndarray:
+        """Half-widths ``c_ij·se_ij``."""
+        return (self.crit if self.crit_pair is None else self.crit_pair) * self.se
 
     @property
     def low(self) -> np.ndarray:
         """Lower ends ``d − c·se``."""
-        return self.diff - self.crit * self.se
+        return self.diff - self.half
 
     @property
     def high(self) -> np.ndarray:
         """Upper ends ``d + c·se``."""
-        return self.diff + self.crit * self.se
+        return self.diff + self.half
 
 
-def simultaneous_band(points, replicates, alpha: float = ALPHA, df: int | None = None) -> Band:
+def _to_t(crit: float, df):
+    """A normal-scale critical value carried to the same tail of Student's t with ``df`` degrees of freedom."""
+    from scipy.stats import norm, t
+
+    return t.isf(norm.sf(crit), df)
+
+
+def simultaneous_band(points, replicates, alpha: float = ALPHA, df: int | None = None, rep_points=None,
+                      seed: int = 0) -> Band:
     """Max-T simultaneous band of every pairwise difference (module docstring).
 
     Parameters
@@ -74,15 +89,23 @@ def simultaneous_band(points, replicates, alpha: float = ALPHA, df: int | None =
     points : array-like, shape (m,)
         Point values of the m members of the family.
     replicates : array-like, shape (resamples, m)
-        Their bootstrap replicates on the same resamples (rows with a NaN are dropped).
+        Their bootstrap replicates on the same resamples (rows with a NaN are dropped); with
+        ``rep_points``, unit-bootstrap replicates of the mean over repetitions (every repetition weighted
+        equally).
     alpha : float
         Family-wise error rate.
     df : int, optional
-        Degrees of freedom of the standard errors (units − 1).  With few units a studentised difference
-        has heavier tails than the bootstrap's max-T distribution (its standard error is itself estimated
-        from the units): the bootstrap critical value ``c`` is carried to the same two-sided tail of
-        Student's t with ``df`` degrees of freedom, ``t_df⁻¹(Φ(c))`` (measured: at 24 units the
-        family-wise false-"beats" rate among 22 chance detectors is 0.08–0.14 without it).
+        Degrees of freedom of the unit component of the standard errors (units − 1).  With few units a
+        studentised difference has heavier tails than the bootstrap's max-T distribution (its standard
+        error is itself estimated from the units): the bootstrap critical value ``c`` is carried to the same
+        two-sided tail of Student's t with ``df`` degrees of freedom, ``t_df⁻¹(Φ(c))`` (measured: at 24 units
+        the family-wise false-"beats" rate among 22 chance detectors is 0.08–0.14 without it).
+    rep_points : array-like, shape (R, m), optional
+        Per-repetition point values (R > 1: refit variance, :mod:`gearbench.bench.refit`).  Then every
+        pair's variance is ``V_u + V_r`` (unit bootstrap + between-repetition variance of its difference / R),
+        the max-T statistic's refit part is drawn as independent normal deviations of the models (variance
+        their own between-repetition variance / R, seeded by ``seed``), and ``c`` is carried to t at each
+        pair's Satterthwaite degrees of freedom (``df`` for the units, R − 1 for the refits).
 
     Returns
     -------
@@ -91,10 +114,19 @@ def simultaneous_band(points, replicates, alpha: float = ALPHA, df: int | None =
     """
     if not 0 < alpha < 1:
         raise ValueError(f"alpha = {alpha!r} is outside the allowed range (0, 1)")
+    if df is not None and df < 1:
+        raise ValueError(f"df = {df!r} is outside the allowed range [1, inf)")
     p = np.asarray(points, dtype=float)
     R = np.asarray(replicates, dtype=float)
     if R.ndim != 2 or R.shape[1] != p.size:
         raise ValueError(f"replicates of shape {R.shape}, expected (resamples, {p.size})")
+    P = None
+    if rep_points is not None:
+        P = np.atleast_2d(np.asarray(rep_points, dtype=float))
+        if P.shape[1] != p.size:
+            raise ValueError(f"rep_points of shape {P.shape}, expected (repetitions, {p.size})")
+        if P.shape[0] < 2:
+            P = None
     R = R[~np.isnan(R).any(axis=1)]
     R = np.where(np.isinf(R), np.nan, R)  # "never" (inf) levels have no difference: excluded below
     diff = p[:, None] - p[None, :]
@@ -103,46 +135,74 @@ def simultaneous_band(points, replicates, alpha: float = ALPHA, df: int | None =
     if R.shape[0] < 2 or iu[0].size == 0:
         return Band(diff, np.zeros((m, m)), math.nan if iu[0].size else 0.0, alpha)
     D = R[:, iu[0]] - R[:, iu[1]]
-    se_u = np.nanstd(D, axis=0, ddof=1)
+    vu = np.nanvar(D, axis=0, ddof=1)
+    vr = np.zeros_like(vu)
+    dev = D - diff[iu]
+    if P is not None:
+        n_reps = P.shape[0]
+        vr = np.var(P[:, iu[0]] - P[:, iu[1]], axis=0, ddof=1) / n_reps
+        sd_model = np.sqrt(np.var(P, axis=0, ddof=1) / n_reps)
+        z = np.random.default_rng([seed, 17]).standard_normal((R.shape[0], m)) * sd_model
+        dev = dev + (z[:, iu[0]] - z[:, iu[1]])
+    se_u = np.sqrt(vu + vr)
     ok = np.isfinite(se_u) & (se_u > 0) & np.isfinite(diff[iu])
     se = np.zeros((m, m))
     se[iu] = np.where(ok, se_u, 0.0)
     se = se + se.T
     if not ok.any():
         return Band(diff, se, 0.0, alpha)
-    T = np.nanmax(np.abs(D[:, ok] - diff[iu][ok]) / se_u[ok], axis=1)
-    crit = float(np.quantile(T[np.isfinite(T)], 1 - alpha))
-    if df is not None:
-        if df < 1:
-            raise ValueError(f"df = {df!r} is outside the allowed range [1, inf)")
-        from scipy.stats import norm, t
+    T = np.nanmax(np.abs(dev[:, ok]) / se_u[ok], axis=1)
+    crit_z = float(np.quantile(T[np.isfinite(T)], 1 - alpha))
+    crit = crit_z if df is None else float(_to_t(crit_z, df))
+    if P is None:
+        return Band(diff, se, crit, alpha)
+    cp, dfp = _crit_at(crit_z, vu, vr, df, P.shape[0])
+    crit_pair, df_pair = np.zeros((m, m)), np.full((m, m), np.inf)
+    crit_pair[iu], df_pair[iu] = cp, dfp
+    return Band(diff, se, crit, alpha, crit_pair + crit_pair.T, np.minimum(df_pair, df_pair.T))
 
-        crit = float(t.isf(norm.sf(crit), df))
-    return Band(diff, se, crit, alpha)
 
-
-def family_intervals(points, replicates, alpha: float = ALPHA, df: int | None = None) -> tuple:
+def family_intervals(points, replicates, alpha: float = ALPHA, df: int | None = None, rep_points=None,
+                     seed: int = 0) -> tuple:
     """Simultaneous max-T intervals ``(low, high)`` of a family of statistics (columns of ``replicates``).
 
     The same construction as :func:`simultaneous_band` for any family (e.g. several paired differences
-    against 0): all intervals cover their truths at once with probability ≈ 1 − ``alpha``.
+    against 0): all intervals cover their truths at once with probability ≈ 1 − ``alpha``; ``rep_points``
+    (R, m) adds the refit component as there.
     """
     p = np.asarray(points, dtype=float)
     R = np.asarray(replicates, dtype=float)
     if R.ndim != 2 or R.shape[1] != p.size:
         raise ValueError(f"replicates of shape {R.shape}, expected (resamples, {p.size})")
     R = R[~np.isnan(R).any(axis=1)]
-    se = np.std(R, axis=0, ddof=1) if R.shape[0] > 1 else np.zeros(p.size)
+    if R.shape[0] < 2:
+        return p.copy(), p.copy()
+    vu = np.var(R, axis=0, ddof=1)
+    vr = np.zeros_like(vu)
+    dev = R - p
+    P = None if rep_points is None else np.atleast_2d(np.asarray(rep_points, dtype=float))
+    if P is not None and P.shape[0] > 1:
+        vr = np.var(P, axis=0, ddof=1) / P.shape[0]
+        dev = dev + np.random.default_rng([seed, 17]).standard_normal(dev.shape) * np.sqrt(vr)
+    se = np.sqrt(vu + vr)
     ok = se > 0
     if not ok.any():
         return p.copy(), p.copy()
-    T = np.max(np.abs(R[:, ok] - p[ok]) / se[ok], axis=1)
-    crit = float(np.quantile(T, 1 - alpha))
-    if df is not None:
-        from scipy.stats import norm, t
-
-        crit = float(t.isf(norm.sf(crit), df))
+    crit_z = float(np.quantile(np.max(np.abs(dev[:, ok]) / se[ok], axis=1), 1 - alpha))
+    if P is None or P.shape[0] < 2:
+        crit = crit_z if df is None else float(_to_t(crit_z, df))
+        return p - crit * se, p + crit * se
+    crit, _ = _crit_at(crit_z, vu, vr, df, P.shape[0])
     return p - crit * se, p + crit * se
+
+
+def _crit_at(crit_z: float, vu, vr, df, n_reps: int) -> tuple:
+    """``crit_z`` carried to t at the Welch–Satterthwaite df of ``V_u`` (``df``) + ``V_r`` (R − 1)."""
+    df_u = math.inf if df is None else df
+    with np.errstate(invalid="ignore", divide="ignore"):
+        den = (0.0 if math.isinf(df_u) else vu * vu / df_u) + vr * vr / (n_reps - 1)
+        dfp = np.where(den > 0, (vu + vr) ** 2 / np.where(den > 0, den, 1.0), df_u)
+    return np.where(np.isinf(dfp), crit_z, _to_t(crit_z, np.where(np.isinf(dfp), 1.0, dfp))), dfp
 
 
 def verdict(low: float, high: float, sign: int, margin: float) -> str:
@@ -170,14 +230,21 @@ def prob_best(replicates, sign: int) -> np.ndarray:
     return (best / best.sum(axis=1, keepdims=True)).mean(axis=0)
 
 
-def claims(names, points, replicates, sign: int, margin: float, alpha: float = ALPHA, df: int | None = None) -> dict:
+def claims(names, points, replicates, sign: int, margin: float, alpha: float = ALPHA, df: int | None = None,
+           rep_points=None, seed: int = 0) -> dict:
     """All pairwise verdicts of one task's family, under family-wise error ``alpha``.
 
-    ``df`` as in :func:`simultaneous_band`.  Returns ``{"band": Band, "p_best": {name: p},
-    "pairs": {(a, b): verdict of a against b}}``.
+    ``df``, ``rep_points`` and ``seed`` as in :func:`simultaneous_band`.  ``P(best)`` is counted on the
+    same draws as the band (unit resamples, plus the refit deviations with repetitions).  Returns
+    ``{"band": Band, "p_best": {name: p}, "pairs": {(a, b): verdict of a against b}}``.
     """
-    band = simultaneous_band(points, replicates, alpha, df)
-    pb = prob_best(replicates, sign)
+    band = simultaneous_band(points, replicates, alpha, df, rep_points, seed)
+    draws = np.asarray(replicates, dtype=float)
+    P = None if rep_points is None else np.atleast_2d(np.asarray(rep_points, dtype=float))
+    if P is not None and P.shape[0] > 1:
+        sd_model = np.sqrt(np.var(P, axis=0, ddof=1) / P.shape[0])
+        draws = draws + np.random.default_rng([seed, 17]).standard_normal(draws.shape) * sd_model
+    pb = prob_best(draws, sign)
     pairs = {}
     for i, a in enumerate(names):
         for j, b in enumerate(names):
@@ -217,10 +284,8 @@ def probability_of_improvement(a_reps, b_reps) -> np.ndarray:
 
 
 def per_repetition(statistic, C: np.ndarray, n_reps: int) -> np.ndarray:
-    """Values (resamples, repetitions) of a statistic on every repetition alone."""
-    if n_reps == 1:
-        return np.asarray(statistic(C), dtype=float)[:, None]
-    return np.column_stack([statistic(C, np.tile(np.eye(n_reps)[r], (C.shape[0], 1))) for r in range(n_reps)])
+    """Values (resamples, repetitions) of a statistic on every repetition alone (:func:`.refit.per_repetition`)."""
+    return refit.per_repetition(statistic, C, n_reps)
 
 
 def improvement_table(blocks: list, sign: int) -> dict:

@@ -160,7 +160,8 @@ def one_simulation(args) -> dict:
         for fpr in FPRS:
             fpr_t, tpr_t = deployed_truth(a, mu, n_units, n_reps, fpr)
             tag = f"{fpr:.0%}"
-            covered(metrics.DeployedRate(s, ~y, fold, col, n_units, cal, fpr, rep), fpr_t, f"FPR @ deployed {tag}")
+            covered(metrics.DeployedRate(s, ~y, fold, col, n_units, cal, fpr, rep, healthy=True), fpr_t,
+                    f"FPR @ deployed {tag}")
             covered(metrics.DeployedRate(s, y, fold, col, n_units, cal, fpr, rep), tpr_t, f"TPR @ deployed {tag}")
     # 4. 22 chance detectors: any false "beats" under the simultaneous band
     sens = [(0.0, 1.0, 4.0, a)[k % 4] for k in range(N_CHANCE)]

@@ -10,8 +10,12 @@ and computes, per task:
   and TPR at the deployed 1 % and 5 % thresholds (re-set in every resample from the resampled
   calibration units, :class:`~gearbench.bench.metrics.DeployedRate`, when the records hold the
   calibration scores), the earliest detectable crack level, the oracle TPR at 1 %
-  FPR read off the test ROC, or MAE — each with a 95 % percentile interval from the unit bootstrap
-  (test units resampled, and the repetitions with them when there are several: refit variance);
+  FPR read off the test ROC, or MAE — each with a 95 % interval: the percentile interval of the unit
+  bootstrap (test units resampled) with one repetition; with several, the two-stage interval of
+  :mod:`gearbench.bench.refit` (unit-bootstrap variance + between-repetition variance / R, Student's t
+  at the Satterthwaite degrees of freedom: refit variance); the deployed rates with the linearised
+  variance over test and calibration units (:meth:`~gearbench.bench.metrics.DeployedRate.influence`) on
+  the logit scale;
 * the controlled verdicts of :mod:`gearbench.bench.verdicts`: a simultaneous band over every pairwise
   difference of the main score (family-wise error 5 % per task), the verdict of every model against
   the best (``beaten`` / ``equivalent within ±δ`` / ``inconclusive``), and each model's probability of
@@ -30,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import metrics, verdicts
+from . import metrics, refit, verdicts
 from .tasks import HIGHER_IS_BETTER
 
 #: every score: (label, higher is better (None: a rate to compare with its target), kind)
@@ -151,7 +155,8 @@ def statistics_of(rows: dict, kind: str, units, reference_thickness_mm: float = 
             ccal = {k: (metrics.unit_columns(u, units)[1], s) for k, (u, s) in cal.items()}
             for a, name in zip(metrics.TARGET_FPRS, ("1pct", "5pct"), strict=True):
                 out[f"tpr_{name}"] = metrics.DeployedRate(rows["score"], y, rows["fold"], col, n, ccal, a, rep)
-                out[f"fpr_{name}"] = metrics.DeployedRate(rows["score"], ~y, rows["fold"], col, n, ccal, a, rep)
+                out[f"fpr_{name}"] = metrics.DeployedRate(rows["score"], ~y, rows["fold"], col, n, ccal, a, rep,
+                                                          healthy=True)
         return out
     mae = metrics.weighted_mae(rows["target"], rows["score"], col, n, rep)
     return {"mae_mm": mae, "mae_cl_points": lambda C, W=None: 100.0 * mae(C, W) / reference_thickness_mm}
@@ -282,7 +287,7 @@ def _analyse_task(task: str, by_model: dict, n_boot: int) -> TaskResult:
     units = np.unique(np.concatenate([rows["unit"] for rows in built.values()]))
     all_seeds = sorted({r["seed"] for recs in by_model.values() for r in recs})
     n_reps = len(all_seeds)
-    boot = metrics.UnitBootstrap(units, n_boot=n_boot, seed=BOOT_SEED, repetitions=n_reps)
+    boot = metrics.UnitBootstrap(units, n_boot=n_boot, seed=BOOT_SEED)
     main = first["main_score"]
     tr = TaskResult(task, first["kind"], first["task_version"], main, first["dataset"], first["dataset_digest"],
                     first["protocol"], all_seeds, int(units.size),
@@ -300,9 +305,14 @@ def _analyse_task(task: str, by_model: dict, n_boot: int) -> TaskResult:
         rows["rep"] = np.searchsorted(all_seeds, rows["rep"])
         stats = statistics_of(rows, first["kind"], boot.units, _float(recs[0].get("reference_thickness_mm")))
         scores, main_reps = {}, None
-        for name, (point, reps) in boot.replicates(stats).items():
-            method = "inverted_cdf" if name.startswith("earliest") else "linear"
-            lo, hi = metrics.interval(reps, method=method) if name in WITH_INTERVAL else (math.nan, math.nan)
+        for name, fn in stats.items():
+            if name.startswith("earliest"):  # discrete, repetitions pooled: percentile interval
+                point, reps = boot.replicates(fn)
+                lo, hi = metrics.interval(reps, method="inverted_cdf")
+            else:  # unit bootstrap (or linearised deployed rate) + refit component (gearbench.bench.refit)
+                point, lo, hi, _, reps = refit.score_interval(fn, boot.counts, n_reps)
+            if name not in WITH_INTERVAL:
+                lo = hi = math.nan
             scores[name] = (point, lo, hi)
             if name == main:
                 main_reps = reps
@@ -334,7 +344,8 @@ def _controlled(tr: TaskResult) -> None:
         names = [m.model for m in members]
         res = verdicts.claims(names, [m.scores[tr.main][0] for m in members],
                               np.column_stack([m.replicates for m in members]), s, tr.margin,
-                              df=max(tr.n_units - 1, 1))
+                              df=max(tr.n_units - 1, 1),
+                              rep_points=np.column_stack([m.per_rep[0][0] for m in members]), seed=BOOT_SEED)
         tr.pairs.update(res["pairs"])
         band = res["band"]
         for i, a in enumerate(names):

@@ -432,76 +432,10 @@ def weighted_earliest(flagged, y, level, col, n_units: int, tpr: float = DETECT_
     return statistic
 
 
-def weighted_threshold(sorted_scores, weights, fpr: float) -> np.ndarray:
-    """:func:`threshold_at_fpr` of scores repeated by integer ``weights`` (resamples × scores), per resample.
+def __getattr__(name):
+    """The deployed rates live in :mod:`gearbench.bench.deployed` (importable from here as before)."""
+    if name in ("DeployedRate", "weighted_threshold"):
+        from . import deployed
 
-    ``sorted_scores`` ascending; the threshold is the value at position ``n − 1 − ⌊fpr·n⌋`` of the
-    expanded sorted sample, ``n = Σ weights``; NaN where a resample holds no calibration recording.
-    """
-    cum = np.cumsum(weights, axis=1)
-    n = cum[:, -1]
-    pos = n - 1 - np.floor(fpr * n + 1e-9)
-    idx = (cum <= pos[:, None]).sum(axis=1)  # first index whose cumulative count exceeds pos
-    out = np.asarray(sorted_scores, dtype=float)[np.minimum(idx, len(sorted_scores) - 1)]
-    return np.where(n > 0, out, np.nan)
-
-
-class DeployedRate:
-    """Realised rate at the deployed threshold, the threshold re-set in every resample.
-
-    ``statistic(C, W=None) -> (resamples,)``: in each (repetition, fold) the threshold of target rate
-    ``fpr`` is :func:`weighted_threshold` of that fold's healthy calibration scores with the drawn
-    multiplicities of their units, and the rate is the fraction of the rows ``among`` whose score lies
-    strictly above it, under the same unit weights; mean over repetitions.
-
-    Parameters
-    ----------
-    score, among, fold, col : array-like
-        Test rows: score, whether the row counts (healthy rows for the FPR, cracked for the TPR), fold,
-        unit column.
-    n_units : int
-        Number of unit columns.
-    calibration : dict
-        ``{(repetition, fold): (unit columns, scores)}`` of the healthy calibration recordings.
-    fpr : float
-        Target false-alarm rate of the threshold.
-    repetition : array-like, optional
-        Repetition of every test row.
-    """
-
-    def __init__(self, score, among, fold, col, n_units: int, calibration: dict, fpr: float, repetition=None):
-        if not 0 < fpr < 1:
-            raise ValueError(f"fpr = {fpr!r} is outside the allowed range (0, 1)")
-        s = _finite("score", score)
-        among = np.asarray(among, dtype=bool)
-        fold, col = np.asarray(fold), np.asarray(col)
-        reps, ri = _reps(repetition, s.size)
-        self.fpr, self.n_units = fpr, n_units
-        self.parts = []  # per repetition: list of (cal cols sorted, cal scores sorted, test cols, test scores)
-        for r, rep in enumerate(reps):
-            parts = []
-            for f in np.unique(fold[ri == r]):
-                key = (int(rep), int(f))
-                if key not in calibration:
-                    raise ValueError(f"no calibration scores for repetition {rep}, fold {f}")
-                ccol, cs = (np.asarray(a) for a in calibration[key])
-                o = np.argsort(cs, kind="stable")
-                m = (ri == r) & (fold == f) & among
-                parts.append((ccol[o], _finite("calibration scores", cs)[o], col[m], s[m]))
-            self.parts.append(parts)
-
-    def __call__(self, C: np.ndarray, W=None) -> np.ndarray:
-        """Rate of each resample (rows of ``C``), repetitions weighted by ``W``."""
-        C = np.asarray(C, dtype=float)
-        per = np.empty((C.shape[0], len(self.parts)))
-        for r, parts in enumerate(self.parts):
-            num = np.zeros(C.shape[0])
-            den = np.zeros(C.shape[0])
-            for ccol, cs, tcol, ts in parts:
-                thr = weighted_threshold(cs, C[:, ccol], self.fpr)
-                w = C[:, tcol]
-                num += (w * (ts[None, :] > np.nan_to_num(thr, nan=np.inf)[:, None])).sum(axis=1)
-                num[np.isnan(thr) & (w.sum(axis=1) > 0)] = np.nan  # no calibration unit drawn for this fold
-                den += w.sum(axis=1)
-            per[:, r] = _ratio(num, den)
-        return _combine(per, W)
+        return getattr(deployed, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

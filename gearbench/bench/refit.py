@@ -74,14 +74,37 @@ def components(rep_points, unit_reps, df_units: int):
 
 def t_interval(rep_points, unit_reps, df_units: int, alpha: float = 0.05) -> tuple[float, float]:
     """``point ± t_df(1 − α/2)·√(V_u + V_r)`` of one statistic (Satterthwaite df; module docstring)."""
+    point, vu, vr, _ = components(np.reshape(rep_points, (-1, 1)), np.reshape(unit_reps, (-1, 1)), df_units)
+    return _t_from(float(point[0]), float(vu[0]), float(vr[0]), df_units, np.size(rep_points), alpha)
+
+
+def logit_interval(point: float, vu: float, vr: float, df_units: int, n_reps: int, alpha: float,
+                   n_rows: int) -> tuple[float, float]:
+    """Interval of a rate on the logit scale (delta method), back-transformed.
+
+    A rate near 0 (a false-alarm rate at a 1 % target) is skewed and its linearised variance shrinks with
+    it, so ``point ± t·se`` misses low; on the logit scale the interval is ``logit p̂ ± t·se/(p̂(1 − p̂))``,
+    with ``p̂`` kept ½ row inside (0, 1) (``n_rows`` rows).
+    """
+    if not math.isfinite(point):
+        return (math.nan, math.nan)
+    eps = 0.5 / max(n_rows, 1)
+    q = min(max(point, eps), 1 - eps)
+    scale = q * (1 - q)
+    lo, hi = _t_from(math.log(q / (1 - q)), vu / scale**2, vr / scale**2, df_units, n_reps, alpha)
+    return (float(1 / (1 + math.exp(-lo))), float(1 / (1 + math.exp(-hi))))
+
+
+def _t_from(point: float, vu: float, vr: float, df_units: int, n_reps: int, alpha: float) -> tuple[float, float]:
     from scipy.stats import t
 
-    point, vu, vr, df = components(np.reshape(rep_points, (-1, 1)), np.reshape(unit_reps, (-1, 1)), df_units)
-    se = math.sqrt(vu[0] + vr[0])
-    if not math.isfinite(point[0]) or not math.isfinite(se):
+    se = math.sqrt(vu + vr)
+    if not math.isfinite(point) or not math.isfinite(se):
         return (math.nan, math.nan)
-    h = float(t.isf(alpha / 2, df[0])) * se
-    return (float(point[0] - h), float(point[0] + h))
+    den = vu * vu / df_units + (vr * vr / (n_reps - 1) if n_reps > 1 else 0.0)
+    df = (vu + vr) ** 2 / den if den > 0 else float(df_units)
+    h = float(t.isf(alpha / 2, df)) * se
+    return (point - h, point + h)
 
 
 def score_interval(statistic, counts: np.ndarray, n_reps: int, alpha: float = 0.05, method: str = "linear"):
@@ -94,7 +117,17 @@ def score_interval(statistic, counts: np.ndarray, n_reps: int, alpha: float = 0.
     """
     from .metrics import interval
 
-    ones = np.ones((1, counts.shape[1]))
+    n = counts.shape[1]
+    ones = np.ones((1, n))
+    if hasattr(statistic, "influence"):  # a deployed rate: linearised unit variance, logit scale
+        rep_points, psi = statistic.influence()
+        vu = float(np.sum(psi.mean(axis=1) ** 2) * n / max(n - 1, 1))
+        vr = float(np.var(rep_points, ddof=1) / n_reps) if n_reps > 1 else 0.0
+        point = float(rep_points.mean())
+        lo, hi = logit_interval(point, vu, vr, max(n - 1, 1), n_reps, alpha, statistic.n_rows)
+        # unit_reps: normal draws of the same variance, for simultaneous bands over such rates
+        unit_reps = point + math.sqrt(vu) * np.random.default_rng([n, n_reps, 3]).standard_normal(counts.shape[0])
+        return point, lo, hi, rep_points, unit_reps
     rep_points = per_repetition(statistic, ones, n_reps)[0]
     unit_reps = per_repetition(statistic, counts, n_reps).mean(axis=1)
     point = float(rep_points.mean())

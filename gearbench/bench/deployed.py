@@ -1,0 +1,195 @@
+"""Realised rates at the deployed alarm threshold, the calibration units' uncertainty included.
+
+:class:`DeployedRate` is a statistic of unit weights like those of :mod:`gearbench.bench.metrics` (the
+threshold of every fold re-set from the healthy calibration recordings of the drawn units) and carries
+the linearised variance used for its intervals (:meth:`DeployedRate.influence`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .metrics import _combine, _finite, _per_unit, _ratio, _reps, threshold_at_fpr
+
+
+def weighted_threshold(sorted_scores, weights, fpr: float) -> np.ndarray:
+    """:func:`threshold_at_fpr` of scores repeated by integer ``weights`` (resamples × scores), per resample.
+
+    ``sorted_scores`` ascending; the threshold is the value at position ``n − 1 − ⌊fpr·n⌋`` of the
+    expanded sorted sample, ``n = Σ weights``; NaN where a resample holds no calibration recording.
+    """
+    cum = np.cumsum(weights, axis=1)
+    n = cum[:, -1]
+    pos = n - 1 - np.floor(fpr * n + 1e-9)
+    idx = (cum <= pos[:, None]).sum(axis=1)  # first index whose cumulative count exceeds pos
+    out = np.asarray(sorted_scores, dtype=float)[np.minimum(idx, len(sorted_scores) - 1)]
+    return np.where(n > 0, out, np.nan)
+
+
+class DeployedRate:
+    """Realised rate at the deployed threshold, the threshold re-set in every resample.
+
+    ``statistic(C, W=None) -> (resamples,)``: in each (repetition, fold) the threshold of target rate
+    ``fpr`` is :func:`weighted_threshold` of that fold's healthy calibration scores with the drawn
+    multiplicities of their units, and the rate is the fraction of the rows ``among`` whose score lies
+    strictly above it, under the same unit weights; mean over repetitions.
+
+    Parameters
+    ----------
+    score, among, fold, col : array-like
+        Test rows: score, whether the row counts (healthy rows for the FPR, cracked for the TPR), fold,
+        unit column.
+    n_units : int
+        Number of unit columns.
+    calibration : dict
+        ``{(repetition, fold): (unit columns, scores)}`` of the healthy calibration recordings.
+    fpr : float
+        Target false-alarm rate of the threshold.
+    repetition : array-like, optional
+        Repetition of every test row.
+    healthy : bool
+        The rows ``among`` are healthy (an FPR): the threshold moves their rate one for one with the
+        calibration rate (ROC slope 1 in :meth:`influence`); otherwise the slope is estimated.
+
+    Intervals use :meth:`influence` (a linearisation), not the resamples: a threshold re-set on a resample
+    of few calibration units is biased low (fewer distinct units, so an upper quantile of unit-dominated
+    scores drops; measured +0.07 on a TPR of 0.39 at 24 units) and its spread exaggerates the estimate's
+    (×1.3–2.2), so percentile intervals of these resamples cover 0.81–1.00 instead of 0.95.
+    """
+
+    def __init__(self, score, among, fold, col, n_units: int, calibration: dict, fpr: float, repetition=None,
+                 healthy: bool = False):
+        self.healthy = bool(healthy)
+        if not 0 < fpr < 1:
+            raise ValueError(f"fpr = {fpr!r} is outside the allowed range (0, 1)")
+        s = _finite("score", score)
+        among = np.asarray(among, dtype=bool)
+        fold, col = np.asarray(fold), np.asarray(col)
+        reps, ri = _reps(repetition, s.size)
+        self.fpr, self.n_units = fpr, n_units
+        self.parts = []  # per repetition: list of (cal cols sorted, cal scores sorted, test cols, test scores)
+        for r, rep in enumerate(reps):
+            parts = []
+            for f in np.unique(fold[ri == r]):
+                key = (int(rep), int(f))
+                if key not in calibration:
+                    raise ValueError(f"no calibration scores for repetition {rep}, fold {f}")
+                ccol, cs = (np.asarray(a) for a in calibration[key])
+                o = np.argsort(cs, kind="stable")
+                m = (ri == r) & (fold == f) & among
+                parts.append((ccol[o], _finite("calibration scores", cs)[o], col[m], s[m]))
+            self.parts.append(parts)
+
+    @property
+    def n_rows(self) -> int:
+        """Rows counted (``among``) per repetition, the smallest."""
+        return min(sum(p[2].size for p in parts) for parts in self.parts)
+
+    def __call__(self, C: np.ndarray, W=None) -> np.ndarray:
+        """Rate of each resample (rows of ``C``), repetitions weighted by ``W``."""
+        C = np.asarray(C, dtype=float)
+        per = np.empty((C.shape[0], len(self.parts)))
+        for r, parts in enumerate(self.parts):
+            num = np.zeros(C.shape[0])
+            den = np.zeros(C.shape[0])
+            for ccol, cs, tcol, ts in parts:
+                thr = weighted_threshold(cs, C[:, ccol], self.fpr)
+                w = C[:, tcol]
+                num += (w * (ts[None, :] > np.nan_to_num(thr, nan=np.inf)[:, None])).sum(axis=1)
+                num[np.isnan(thr) & (w.sum(axis=1) > 0)] = np.nan  # no calibration unit drawn for this fold
+                den += w.sum(axis=1)
+            per[:, r] = _ratio(num, den)
+        return _combine(per, W)
+
+    def influence(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(points (R,), ψ (n_units, R))``: each repetition's rate and every unit's influence on it.
+
+        ``F̂ = Σ_f E_f / Σ_f N_f`` (E_f rows of fold f above its threshold t_f, N_f rows); linearised
+        (Bahadur representation of the quantile t_f), ``F̂ − θ ≈ Σ_u ψ_u`` with, for a unit u
+
+        * as a test unit of fold f: ``(e_u − n_u F̂) / N`` (e_u of its n_u rows above t_f, N = Σ_f N_f);
+        * as a calibration unit of fold g: ``−(N_g/N)·λ_g·(c_u − m_u p̂_g) / M_g``, where c_u of its m_u
+          healthy calibration recordings lie at or above t_g, ``p̂_g = Σ c / M_g`` (so p̂_g = (k + 1)/M_g
+          for the threshold at the (k + 1)-th largest: the variance of an order statistic, Beta(M − k, k + 1),
+          ≈ (k + 1)/M², also for k = 0, the maximum), λ_g the ROC slope dTPR/dFPR at t_g (1 for healthy
+          rows, else :meth:`_slope`), scaled by :meth:`_deff_ratio`.
+
+        ``Σ_u ψ_u² · n/(n − 1)`` is the (cluster-robust) variance of the rate over new test *and*
+        calibration units (Woodruff 1952 / Francisco & Fuller 1991 for quantiles of clustered samples).
+        Its limit: where the unit effect dominates, a 1 % threshold of a few calibration units sits in the
+        largest unit offsets, an extreme-value variance the observed units under-represent
+        (``experiments/calibration_study.py`` reports the coverage).
+        """
+        n = self.n_units
+        points = np.empty(len(self.parts))
+        psi = np.zeros((n, len(self.parts)))
+        for r, parts in enumerate(self.parts):
+            thr = [threshold_at_fpr(cs, self.fpr) for _, cs, _, _ in parts]
+            N = sum(tcol.size for _, _, tcol, _ in parts)
+            above = [ts > t for (_, _, _, ts), t in zip(parts, thr, strict=True)]
+            F = sum(int(a.sum()) for a in above) / N if N else math.nan
+            points[r] = F
+            if not N:
+                continue
+            for (ccol, cs, tcol, ts), t, a in zip(parts, thr, above, strict=True):
+                psi[:, r] += (_per_unit(tcol, n, a) - _per_unit(tcol, n, np.ones(tcol.size)) * F) / N
+                M = cs.size
+                at = cs >= t
+                p_g = at.sum() / M
+                lam = 1.0 if self.healthy else self._slope(cs, ts, t)
+                lam *= self._deff_ratio(ccol, cs, p_g, n)
+                psi[:, r] -= (tcol.size / N) * lam * (_per_unit(ccol, n, at) - _per_unit(ccol, n, np.ones(M)) * p_g) / M
+        return points, psi
+
+    @staticmethod
+    def _deff_ratio(ccol, cs, p, n) -> float:
+        """√(mean design effect over FPR ∈ [p, 4p] / design effect at p) of the calibration exceedances.
+
+        At the realised quantile the exceedances are capped at k + 1 recordings, often of one unit, which
+        hides how clustered the upper tail is; the design effect (cluster-robust over binomial variance of
+        the exceedance fraction) at slightly lower thresholds shows it (never below one: no shrinking).
+        """
+        M = cs.size
+        ones = _per_unit(ccol, n, np.ones(M))
+
+        def deff(j):
+            q = j / M
+            c = _per_unit(ccol, n, cs >= cs[M - j])
+            return float(np.sum((c - ones * q) ** 2) / (j * (1 - q))) if 0 < q < 1 else 1.0
+        j0 = max(1, round(p * M))
+        js = np.unique(np.clip(np.round(np.geomspace(j0, 4 * j0, 6)).astype(int), 1, M - 1))
+        d0 = deff(j0)
+        dw = np.mean([deff(j) for j in js])
+        return math.sqrt(dw / d0) if d0 > 0 and dw > d0 else 1.0
+
+    def _slope(self, cs, ts, t) -> float:
+        """ROC slope dTPR/dFPR at ``t`` from a binormal line fitted over a range of thresholds.
+
+        ``Φ⁻¹(TPR) = A + B·Φ⁻¹(FPR)`` by least squares over the thresholds at the sorted calibration
+        scores ``cs`` whose FPR lies in [p/4, 4p] (p the FPR at ``t``; at least 5 of them), TPR from the
+        rows ``ts``; then ``λ = B·φ(A + B·z)/φ(z)``, z = Φ⁻¹(p).  A fit over a range of thresholds, not a
+        local density ratio: near an upper quantile the calibration scores come from the few units with
+        the largest offsets, so a local density of them is lumpy (measured: it halves the slope where the
+        unit effect dominates).
+        """
+        from scipy.stats import norm
+
+        M = cs.size
+        p = max(np.sum(cs >= t), 1) / M
+        j = np.arange(1, M)  # thresholds cs[M - 1 - j]: j calibration scores above
+        fpr = j / M
+        sel = (fpr >= p / 4) & (fpr <= max(4 * p, 0.25))
+        if sel.sum() < 5:
+            sel = np.zeros(j.size, dtype=bool)
+            sel[: min(5, j.size)] = True
+        thr = cs[M - 1 - j[sel]]
+        n = max(ts.size, 1)
+        tpr = np.clip((ts[None, :] > thr[:, None]).mean(axis=1), 0.5 / n, 1 - 0.5 / n)
+        x, yv = norm.ppf(fpr[sel]), norm.ppf(tpr)
+        if np.ptp(x) == 0:
+            return 1.0
+        B, A = np.polyfit(x, yv, 1)
+        z = norm.ppf(p)
+        return float(max(B, 0.0) * norm.pdf(A + B * z) / norm.pdf(z))

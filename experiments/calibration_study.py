@@ -15,10 +15,17 @@ recording.  The truth is known in closed form or by a large Monte Carlo:
 
 Unit-effect regimes: ``none`` (a = 0), ``moderate`` (a = 1), ``dominant`` (a = 4, like ``raw_rms``, whose
 healthy residual varies from unit to unit far more than a small crack changes it), and ``refit``
-(moderate, three repetitions, each refit changing the detector's signal μ by ±0.1 SD: the estimand is the
-mean over refits and repetitions are resampled with the units).  Every simulation runs the real protocol
-(:class:`gearbench.bench.tasks.Task` 5-fold over units, validation = next fold) and the real estimators
-(:mod:`gearbench.bench.metrics`, :mod:`gearbench.bench.verdicts`).
+(moderate, three repetitions on three CV partitions, each refit drawing the detector's signal
+μ_r ~ N(μ, 0.1²)).  **Estimands** are those of the procedure, not of the fitted models: the expectation
+over new gearboxes, over refits (``refit``: ``Φ(μ / √(2a² + 2 + τ²))`` for the AUROC) and, for the
+deployed rates, over the calibration draw (a threshold set on validation units of the fold's size), so
+the calibration error is inside the target.  Every simulation runs the real protocol
+(:class:`gearbench.bench.tasks.Task` 5-fold over units, validation = next fold) and the leaderboard's own
+interval code (:func:`gearbench.bench.refit.score_interval`, :func:`gearbench.bench.verdicts.claims`,
+the same calls :mod:`gearbench.bench.analysis` makes): AUROC and differences by the unit bootstrap
+(percentile with one repetition; with three, unit-bootstrap variance + between-repetition variance / 3,
+Student's t at the Satterthwaite df), deployed rates by the linearised variance over test and
+calibration units (:meth:`gearbench.bench.deployed.DeployedRate.influence`) on the logit scale.
 
 Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" rate ≤ 0.05):
 
@@ -26,9 +33,10 @@ Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" r
 2. coverage of the paired-difference interval of two detectors with equal true AUROC but different unit
    sensitivity (a = 0 against the regime's a; truth 0);
 3. coverage of the realised FPR and TPR intervals at the deployed 5 % and 1 % thresholds, calibration
-   units resampled;
+   units' uncertainty included;
 4. family-wise rate of any false "beats" among 22 chance detectors (μ = 0, unit sensitivities cycling
-   over 0, 1, 4 and the regime's a) under the simultaneous max-T band, and its simultaneous coverage.
+   over 0, 1, 4 and the regime's a) under the simultaneous max-T band (``refit``: also the same band
+   without the refit component, as the leaderboard had it).
 
 For reference the old all-pairs AUROC estimator (``auroc_all_pairs``) is scored against the same truth.
 """
@@ -84,10 +92,16 @@ def _protocol(n_units: int, n_reps: int):
 
 
 @cache
-def deployed_truth(a: float, mu: float, n_units: int, n_reps: int, fpr: float, draws: int = 20000) -> tuple:
-    """(FPR, TPR) expected of the deployed threshold on new units, weighted as the pooled estimate."""
+def deployed_truth(a: float, mu: float, n_units: int, n_reps: int, fpr: float, draws: int = 20000,
+                   refit_sd: float = 0.0) -> tuple:
+    """(FPR, TPR) expected of the deployed threshold on new units, weighted as the pooled estimate.
+
+    With refits (signal μ_r ~ N(μ, τ²) per repetition) the TPR is also averaged over μ_r:
+    ``E Φ̄((t − μ_r)/s) = Φ̄((t − μ)/√(s² + τ²))``; healthy scores do not depend on μ.
+    """
     rng = np.random.default_rng([int(1000 * a), int(1000 * mu), n_units, int(1e4 * fpr)])
     sd = math.sqrt(a * a + 1)
+    sd_c = math.sqrt(a * a + 1 + refit_sd**2)
     cache = {}
     fp = tp = w = 0.0
     for fold_of, val in _protocol(n_units, n_reps):
@@ -98,7 +112,7 @@ def deployed_truth(a: float, mu: float, n_units: int, n_reps: int, fpr: float, d
                 h = np.sort(h.reshape(draws, -1), axis=1)
                 k = math.floor(fpr * h.shape[1])
                 t = h[:, h.shape[1] - 1 - k]
-                cache[nv] = (float(np.mean(norm.sf(t / sd))), float(np.mean(norm.sf((t - mu) / sd))))
+                cache[nv] = (float(np.mean(norm.sf(t / sd))), float(np.mean(norm.sf((t - mu) / sd_c))))
             n_test = float(np.sum(fold_of == f))
             fp += n_test * cache[nv][0]
             tp += n_test * cache[nv][1]
@@ -150,19 +164,18 @@ def one_simulation(args) -> dict:
     stat_0 = metrics.BetweenUnitAUROC(y, s0, fold, col, n_units, rep)
     d_truth = auc_truth - float(norm.cdf(mu_for(0.0) / math.sqrt(2)))
     covered(lambda C, W=None: stat_a(C, W) - stat_0(C, W), d_truth, "paired difference")
-    # 3. deployed rates, calibration units resampled
-    if n_reps == 1:
-        cal = {}
-        for r, (_, val) in enumerate(proto):
-            for f, vu in val.items():
-                m = (rep == r) & np.isin(unit, vu) & ~y
-                cal[(r, f)] = (col[m], s[m])
-        for fpr in FPRS:
-            fpr_t, tpr_t = deployed_truth(a, mu, n_units, n_reps, fpr)
-            tag = f"{fpr:.0%}"
-            covered(metrics.DeployedRate(s, ~y, fold, col, n_units, cal, fpr, rep, healthy=True), fpr_t,
-                    f"FPR @ deployed {tag}")
-            covered(metrics.DeployedRate(s, y, fold, col, n_units, cal, fpr, rep), tpr_t, f"TPR @ deployed {tag}")
+    # 3. deployed rates, calibration units resampled (intervals: DeployedRate.influence, refit component)
+    cal = {}
+    for r, (_, val) in enumerate(proto):
+        for f, vu in val.items():
+            m = (rep == r) & np.isin(unit, vu) & ~y
+            cal[(r, f)] = (col[m], s[m])
+    for fpr in FPRS:
+        fpr_t, tpr_t = deployed_truth(a, mu, n_units, n_reps, fpr, refit_sd=refit_sd)
+        tag = f"{fpr:.0%}"
+        covered(metrics.DeployedRate(s, ~y, fold, col, n_units, cal, fpr, rep, healthy=True), fpr_t,
+                f"FPR @ deployed {tag}")
+        covered(metrics.DeployedRate(s, y, fold, col, n_units, cal, fpr, rep), tpr_t, f"TPR @ deployed {tag}")
     # 4. 22 chance detectors: any false "beats" under the simultaneous band
     sens = [(0.0, 1.0, 4.0, a)[k % 4] for k in range(N_CHANCE)]
     points, reps, per_rep, marginal = [], [], [], []
@@ -177,6 +190,10 @@ def one_simulation(args) -> dict:
     res = verdicts.claims([str(k) for k in range(N_CHANCE)], points, np.column_stack(reps), 1,
                           verdicts.MARGINS["auroc"], df=n_units - 1, rep_points=np.column_stack(per_rep), seed=sim)
     out["_false_beats"] = any(v in ("better", "worse") for v in res["pairs"].values())
+    if n_reps > 1:  # the same band without the refit component (units only), for comparison
+        old = verdicts.claims([str(k) for k in range(N_CHANCE)], points, np.column_stack(reps), 1,
+                              verdicts.MARGINS["auroc"], df=n_units - 1)
+        out["_false_beats_units_only"] = any(v in ("better", "worse") for v in old["pairs"].values())
     out["_marginal_false"] = any(marginal)
     out["_best_point"] = float(max(points))
     return out
@@ -213,27 +230,43 @@ def run_study(sizes=(24, 96), regimes=tuple(REGIMES), sims: int = 1000, n_boot: 
 def markdown(table: dict, sims: int, n_boot: int, seconds: float) -> str:
     """The study's result as Markdown (coverage per interval type, family-wise false-verdict rates)."""
     se = math.sqrt(0.95 * 0.05 / sims)
+    se_fw = math.sqrt(0.05 * 0.95 / sims)
     seen = [k for cell in table.values() for k in cell if not k.startswith("_")]
     types = sorted(dict.fromkeys(seen), key=lambda k: (k.startswith("auroc_all"), seen.index(k)))
     lines = [f"Calibration study: {sims} simulations per cell, {n_boot} bootstrap resamples, "
              f"{N_HEALTHY} healthy + {N_CRACKED} cracked recordings per unit, 5-fold over units "
              f"(`python experiments/calibration_study.py --sims {sims} --n-boot {n_boot}`, {seconds:.0f} s wall "
-             "on a shared machine).  "
+             "on a shared machine).  Estimands: the procedure's scores over new gearboxes, refits and "
+             "calibration draws (the script's docstring).  "
              f"Coverage of the 95 % intervals (binomial SE at 0.95: {se:.3f}); acceptance: every interval type "
              "in [0.93, 0.97] except the old estimator, kept for comparison.\n",
              "| units | regime | " + " | ".join(types) + " |", "|---|---|" + "---|" * len(types)]
     for (n, r), cell in sorted(table.items()):
         lines.append(f"| {n} | {r} | " + " | ".join("—" if t not in cell else f"{cell[t]:.3f}" for t in types) + " |")
+    lines += ["", "Estimands of the deployed rates (expected realised rate of a threshold set on the fold's "
+              "validation units, on new gearboxes) and the healthy calibration recordings per fold: a 1 % "
+              "target is attainable only as (k + 1)/(M + 1) in expectation with iid scores, k = ⌊0.01·M⌋.\n",
+              "| units | regime | calibration recordings M | FPR @ 5 % | TPR @ 5 % | FPR @ 1 % | TPR @ 1 % |",
+              "|---|---|---|---|---|---|---|"]
+    for (n, r) in sorted(table):
+        a, n_reps = REGIMES[r]
+        sizes = sorted({N_HEALTHY * vu.size for _, val in _protocol(n, n_reps) for vu in val.values()})
+        rates = [deployed_truth(a, mu_for(a), n, n_reps, f, refit_sd=REFIT_SD if n_reps > 1 else 0.0)
+                 for f in FPRS]
+        lines.append(f"| {n} | {r} | {'–'.join(map(str, sizes))} | {rates[0][0]:.4f} | {rates[0][1]:.3f} | "
+                     f"{rates[1][0]:.4f} | {rates[1][1]:.3f} |")
     lines += ["", f"{N_CHANCE} chance detectors (true AUROC 0.5, unit sensitivities 0, 1, 4 and the regime's): "
-              "family-wise rate of any false \"beats\" under the simultaneous max-T band (acceptance ≤ 0.05), "
+              "family-wise rate of any false \"beats\" under the simultaneous max-T band (acceptance ≤ 0.05, "
+              f"binomial SE at 0.05: {se_fw:.3f}), for `refit` also under the band without the refit component, "
               "the rate with one marginal 95 % interval per detector (at least one excluding 0.5), and the mean "
               "best point estimate.\n",
-              "| units | regime | any false beats (max-T band) | any marginal interval excluding 0.5 "
-              "| mean best AUROC |",
-              "|---|---|---|---|---|"]
+              "| units | regime | any false beats (max-T band) | same, band without refit component "
+              "| any marginal interval excluding 0.5 | mean best AUROC |",
+              "|---|---|---|---|---|---|"]
     for (n, r), cell in sorted(table.items()):
-        lines.append(f"| {n} | {r} | {cell['_false_beats']:.3f} | {cell['_marginal_false']:.3f} | "
-                     f"{cell['_best_point']:.3f} |")
+        old = cell.get("_false_beats_units_only")
+        lines.append(f"| {n} | {r} | {cell['_false_beats']:.3f} | {'—' if old is None else f'{old:.3f}'} | "
+                     f"{cell['_marginal_false']:.3f} | {cell['_best_point']:.3f} |")
     return "\n".join(lines) + "\n"
 
 

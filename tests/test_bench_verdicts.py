@@ -196,3 +196,64 @@ def test_calibration_study_small_coverage_and_family_wise_error():
             assert rate >= 0.85, (name, rate)
     assert cell["_false_beats"] <= 0.15
     assert cell["_marginal_false"] >= 0.3
+
+
+def test_two_stage_variance_has_the_satterthwaite_degrees_of_freedom():
+    """Unit + refit components against the hand formulas (nested random-effects model, Satterthwaite 1946)."""
+    from scipy.stats import t
+
+    from gearbench.bench import refit
+
+    rep_points = np.array([[0.70, 0.60], [0.74, 0.61], [0.69, 0.59]])  # (R = 3, m = 2)
+    unit_reps = np.random.default_rng(0).normal([0.71, 0.60], [0.01, 0.02], size=(500, 2))
+    point, vu, vr, df = refit.components(rep_points, unit_reps, df_units=23)
+    for k in range(2):
+        VU = np.var(unit_reps[:, k], ddof=1)
+        VR = np.var(rep_points[:, k], ddof=1) / 3
+        assert point[k] == pytest.approx(rep_points[:, k].mean())
+        assert (vu[k], vr[k]) == pytest.approx((VU, VR))
+        assert df[k] == pytest.approx((VU + VR) ** 2 / (VU**2 / 23 + VR**2 / 2))
+        lo, hi = refit.t_interval(rep_points[:, k], unit_reps[:, k], 23)
+        h = t.ppf(0.975, df[k]) * np.sqrt(VU + VR)
+        assert (lo, hi) == pytest.approx((point[k] - h, point[k] + h))
+    # one repetition: no refit component, the units' degrees of freedom
+    _, _, vr1, df1 = refit.components(rep_points[:1], unit_reps, df_units=23)
+    assert np.all(vr1 == 0)
+    assert np.all(df1 == 23)
+    with pytest.raises(ValueError, match="df_units"):
+        refit.components(rep_points, unit_reps, df_units=0)
+
+
+def test_max_t_band_holds_the_refit_variance():
+    """22 models of equal true score whose refits scatter (SD 0.02 per repetition, 3 repetitions) more than
+    their unit sampling (SD 0.005): a band from the unit bootstrap alone calls many of them different, the
+    band with the refit component (per-repetition points) keeps the family-wise rate of a false verdict at
+    the 5 % level.  200 families: asserted ≤ 0.05 + 3 binomial SEs (0.046) = 0.096 with the component
+    (achieved 0.005: with 3 repetitions and a dominant refit component the band is carried to t at ≈ 2
+    degrees of freedom) and ≥ 0.5 without (achieved 0.995); the truth is 0 for every pair by construction."""
+    rng = np.random.default_rng(1)
+    m, R, B, fam = 22, 3, 200, 200
+    false_with = false_without = 0
+    for _ in range(fam):
+        unit_err = rng.normal(0, 0.005, m)
+        reps = 0.5 + unit_err + rng.normal(0, 0.02, (R, m))
+        points = reps.mean(axis=0)
+        boot = points + rng.normal(0, 0.005, (B, m))
+        with_rc = verdicts.claims(list(range(m)), points, boot, 1, 0.01, df=47, rep_points=reps)
+        without = verdicts.claims(list(range(m)), points, boot, 1, 0.01, df=47)
+        false_with += any(v in ("better", "worse") for v in with_rc["pairs"].values())
+        false_without += any(v in ("better", "worse") for v in without["pairs"].values())
+    assert false_with / fam <= 0.096
+    assert false_without / fam >= 0.5
+
+
+def test_calibration_study_refit_regime_family_wise_error():
+    """Acceptance 1, refit regime at a small size (48 units, 30 simulations, 100 resamples): the family-wise
+    rate of any false "beats" among 22 chance detectors is ≤ 0.05 + 3 binomial SEs (0.040) = 0.17 (achieved
+    0.025 with 40 simulations) with the refit component in the band, and far higher without it (achieved
+    0.475, asserted ≥ 0.25), so the check can fail."""
+    cell = _study().run_cell(48, "refit", sims=30, n_boot=100)
+    assert cell["_false_beats"] <= 0.17
+    assert cell["_false_beats_units_only"] >= 0.25
+    assert cell["auroc"] >= 0.85
+    assert cell["paired difference"] >= 0.85

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from gearbench._io import write_text
-from gearbench.bench import leaderboard, metrics, verdicts
+from gearbench.bench import leaderboard, metrics, refit, verdicts
 from gearbench.bench.leaderboard import rows_of
 from gearbench.bench.runner import load_results
 from gearbench.bench.tasks import TASKS
@@ -117,16 +117,17 @@ def shift_costs(records, metas):
             base = {k: v[keep] for k, v in base.items() if isinstance(v, np.ndarray)}
             units = np.union1d(base["unit"], shifted["unit"])
             seeds = sorted(set(shifted["rep"].tolist()))
-            boot = metrics.UnitBootstrap(units, N_BOOT, seed=leaderboard.BOOT_SEED, repetitions=len(seeds))
+            boot = metrics.UnitBootstrap(units, N_BOOT, seed=leaderboard.BOOT_SEED)
             res = []
             for rows in (base, shifted):
                 st = metrics.BetweenUnitAUROC(rows["target"].astype(bool), rows["score"], rows["fold"],
                                               boot.columns(rows["unit"]), boot.units.size,
                                               np.searchsorted(seeds, rows["rep"]))
-                res.append(boot.replicates(st))
-            (p0, r0), (p1, r1) = res
+                # unit-bootstrap replicates (repetitions weighted equally) and per-repetition points
+                res.append(refit.score_interval(st, boot.counts, len(seeds)))
+            (p0, _, _, q0, r0), (p1, _, _, q1, r1) = res
             out[(model, track)] = [p0, p1, p0 - p1, math.nan, math.nan, held, int(units.size),
-                                   int(np.unique(shifted["recording"]).size), r0 - r1, units.tobytes()]
+                                   int(np.unique(shifted["recording"]).size), r0 - r1, units.tobytes(), q0 - q1]
     # every cost is one claim of one family: simultaneous max-T intervals over those on the same units
     groups = {}
     for key, v in out.items():
@@ -134,7 +135,8 @@ def shift_costs(records, metas):
     for keys in groups.values():
         n_units = out[keys[0]][6]
         lo, hi = verdicts.family_intervals([out[k][2] for k in keys], np.column_stack([out[k][8] for k in keys]),
-                                           df=max(n_units - 1, 1))
+                                           df=max(n_units - 1, 1),
+                                           rep_points=np.column_stack([out[k][10] for k in keys]))
         for k, a, b in zip(keys, lo, hi, strict=True):
             out[k][3], out[k][4] = float(a), float(b)
     return {k: tuple(v[:8]) for k, v in out.items()}

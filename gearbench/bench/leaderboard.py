@@ -63,8 +63,9 @@ def _columns(tr: TaskResult) -> list:
 
 def _header(tr: TaskResult) -> str:
     seeds = ", ".join(map(str, tr.seeds))
-    reps = (f"{len(tr.seeds)} of {tr.protocol['repetitions']} repetitions (seeds {seeds}; repetitions resampled "
-            "with the units: refit variance inside the intervals)" if tr.refit_variance else
+    reps = (f"{len(tr.seeds)} of {tr.protocol['repetitions']} repetitions (seeds {seeds}; refit variance inside "
+            "the intervals: unit-bootstrap + between-repetition variance, Student's t at the Satterthwaite df)"
+            if tr.refit_variance else
             f"1 of {tr.protocol['repetitions']} repetitions (seed {seeds}; no refit variance in the intervals)")
     return (f"{tr.name}: {tr.main} (task v{tr.version}, dataset {tr.dataset} {tr.dataset_digest[:12]}; "
             f"{tr.n_folds}-fold over units × {reps}; 95 % intervals: bootstrap over {tr.n_units} test units, "

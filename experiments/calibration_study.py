@@ -164,7 +164,7 @@ def one_simulation(args) -> dict:
     stat_0 = metrics.BetweenUnitAUROC(y, s0, fold, col, n_units, rep)
     d_truth = auc_truth - float(norm.cdf(mu_for(0.0) / math.sqrt(2)))
     covered(lambda C, W=None: stat_a(C, W) - stat_0(C, W), d_truth, "paired difference")
-    # 3. deployed rates, calibration units resampled (intervals: DeployedRate.influence, refit component)
+    # 3. deployed rates, calibration units' uncertainty included (intervals: DeployedRate.influence, refit component)
     cal = {}
     for r, (_, val) in enumerate(proto):
         for f, vu in val.items():

@@ -264,7 +264,7 @@ def findings_markdown(board, shifts) -> str:
         s += f"beaten by it: {len(by['worse'])} model(s)."
         if tr.kind == "detect":
             over = [m.model for m in tr.models if m.scores["fpr_1pct"][1] > metrics.TARGET_FPRS[0]]
-            how = "calibration units resampled" if tr.calibration_resampled else "thresholds held fixed"
+            how = "calibration units' uncertainty included" if tr.calibration_resampled else "thresholds held fixed"
             if over:
                 s += (f"  Deployed 1 % thresholds whose realised false-alarm rate lies above 1 % (whole interval, "
                       f"{how}): {', '.join(over)}.")

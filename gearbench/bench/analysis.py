@@ -7,14 +7,14 @@ and computes, per task:
   recording is scored once per repetition, by the model of its fold): the between-gearbox AUROC
   (:class:`gearbench.bench.metrics.BetweenUnitAUROC`, pairs inside a fold, or across folds when a fold
   holds a single unit; the all-pairs estimator as the named variant ``auroc_all_pairs``), realised FPR
-  and TPR at the deployed 1 % and 5 % thresholds (re-set in every resample from the resampled
-  calibration units, :class:`~gearbench.bench.metrics.DeployedRate`, when the records hold the
-  calibration scores), the earliest detectable crack level, the oracle TPR at 1 %
-  FPR read off the test ROC, or MAE — each with a 95 % interval: the percentile interval of the unit
-  bootstrap (test units resampled) with one repetition; with several, the two-stage interval of
+  and TPR at the deployed 1 % and 5 % thresholds (with the calibration units' uncertainty,
+  :class:`~gearbench.bench.deployed.DeployedRate`, when the records hold the calibration scores), the
+  earliest detectable crack level, the oracle TPR at 1 % FPR read off the test ROC, or MAE — each with
+  a 95 % interval: the percentile interval of the unit bootstrap (test units resampled) with one
+  repetition; with several, the two-stage interval of
   :mod:`gearbench.bench.refit` (unit-bootstrap variance + between-repetition variance / R, Student's t
   at the Satterthwaite degrees of freedom: refit variance); the deployed rates with the linearised
-  variance over test and calibration units (:meth:`~gearbench.bench.metrics.DeployedRate.influence`) on
+  variance over test and calibration units (:meth:`~gearbench.bench.deployed.DeployedRate.influence`) on
   the logit scale;
 * the controlled verdicts of :mod:`gearbench.bench.verdicts`: a simultaneous band over every pairwise
   difference of the main score (family-wise error 5 % per task), the verdict of every model against

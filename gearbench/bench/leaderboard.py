@@ -85,7 +85,8 @@ def calibration_note(tr: TaskResult) -> str:
         if math.floor(a * lo) == 0:
             parts.append(f"the {a:.0%} threshold is the calibration maximum for {lo} recordings (attainable "
                          f"FPR ≥ 1/{lo + 1} = {1 / (lo + 1):.1%}, not {a:.0%})")
-    parts.append("calibration units resampled inside the FPR/TPR intervals" if tr.calibration_resampled else
+    parts.append("calibration units' uncertainty inside the FPR/TPR intervals (linearised over test and "
+                 "calibration units)" if tr.calibration_resampled else
                  "thresholds held fixed in the FPR/TPR intervals (records without calibration scores)")
     return "; ".join(parts)
 

@@ -208,7 +208,8 @@ class TaskResult:
     models: list = field(default_factory=list)  # ModelResult, best first
     paired: list = field(default_factory=list)  # against the best, see _paired
     margin: float = math.nan  # equivalence margin δ of the main score
-    crit: float = math.nan  # critical value of the simultaneous band
+    crit: float = math.nan  # critical value of the simultaneous band (units' df)
+    crit_max: float = math.nan  # largest per-pair critical value (refit component: Satterthwaite df)
     pairs: dict = field(default_factory=dict)  # (a, b) -> verdict of a against b, every pair
     bands: dict = field(default_factory=dict)  # (a, b) -> (difference a − b, low, high), simultaneous
     refit_variance: bool = False  # repetitions resampled
@@ -356,6 +357,8 @@ def _controlled(tr: TaskResult) -> None:
             m.p_best = res["p_best"][m.model] if best.rows_key == m.rows_key else math.nan
         if best.rows_key == members[0].rows_key:
             tr.crit = res["band"].crit
+            cp = res["band"].crit_pair
+            tr.crit_max = float(np.nanmax(cp)) if cp is not None and cp.size > 1 else tr.crit
             i = names.index(best.model)
             for j, m in enumerate(members):
                 if m is best:

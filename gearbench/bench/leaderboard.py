@@ -131,7 +131,9 @@ def paired_markdown(board: Board) -> str:
         label = SCORES[tr.main][0]
         best = tr.models[0]
         out.append(f"#### {tr.name}: best {best.model} ({label} {_fmt(best.scores[tr.main][0])}, P(best) "
-                   f"{_fmt(best.p_best, 2)}); margin δ = {tr.margin:g}, max-T critical value {_fmt(tr.crit, 2)}\n")
+                   f"{_fmt(best.p_best, 2)}); margin δ = {tr.margin:g}, max-T critical value {_fmt(tr.crit, 2)}"
+                   + (f" (per pair up to {_fmt(tr.crit_max, 2)}: t at the Satterthwaite df of the unit and refit "
+                      "components)" if tr.refit_variance and tr.crit_max > tr.crit else "") + "\n")
         out.append(f"| model | Δ {label} vs best [simultaneous 95 % band] | n | P(best) | verdict |")
         out.append("|---|---|---|---|---|")
         pb = {m.model: m.p_best for m in tr.models}

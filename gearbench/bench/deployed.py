@@ -54,9 +54,9 @@ class DeployedRate:
         calibration rate (ROC slope 1 in :meth:`influence`); otherwise the slope is estimated.
 
     Intervals use :meth:`influence` (a linearisation), not the resamples: a threshold re-set on a resample
-    of few calibration units is biased low (fewer distinct units, so an upper quantile of unit-dominated
-    scores drops; measured +0.07 on a TPR of 0.39 at 24 units) and its spread exaggerates the estimate's
-    (×1.3–2.2), so percentile intervals of these resamples cover 0.81–1.00 instead of 0.95.
+    of few calibration units is biased low (a resample holds fewer distinct units, so an upper quantile of
+    unit-dominated scores drops) and a resample's calibration size, hence the quantile's rank, varies, so
+    percentile intervals of these resamples covered 0.81–1.00 instead of 0.95 (calibration study, before).
     """
 
     def __init__(self, score, among, fold, col, n_units: int, calibration: dict, fpr: float, repetition=None,
@@ -167,12 +167,12 @@ class DeployedRate:
     def _slope(self, cs, ts, t) -> float:
         """ROC slope dTPR/dFPR at ``t`` from a binormal line fitted over a range of thresholds.
 
-        ``Φ⁻¹(TPR) = A + B·Φ⁻¹(FPR)`` by least squares over the thresholds at the sorted calibration
-        scores ``cs`` whose FPR lies in [p/4, 4p] (p the FPR at ``t``; at least 5 of them), TPR from the
-        rows ``ts``; then ``λ = B·φ(A + B·z)/φ(z)``, z = Φ⁻¹(p).  A fit over a range of thresholds, not a
-        local density ratio: near an upper quantile the calibration scores come from the few units with
-        the largest offsets, so a local density of them is lumpy (measured: it halves the slope where the
-        unit effect dominates).
+        ``Φ⁻¹(TPR) = A + B·Φ⁻¹(FPR)`` (the binormal ROC, Metz 1978) by least squares over the thresholds at
+        the sorted calibration scores ``cs`` whose FPR lies in [p/4, max(4p, 0.25)] (p the FPR at ``t``; at
+        least 5 of them), TPR from the rows ``ts``; then ``λ = B·φ(A + B·z)/φ(z)``, z = Φ⁻¹(p).  A fit over
+        a wide range of thresholds, not a local density ratio: near an upper quantile the calibration
+        scores come from the few units with the largest offsets, so a local density of them is lumpy and
+        understates the slope where the unit effect dominates.
         """
         from scipy.stats import norm
 

@@ -1,15 +1,18 @@
 """Controlled verdicts: family-wise error control, equivalence, the best model's uncertainty, cross-dataset claims.
 
-Every comparison rests on the unit bootstrap of :mod:`gearbench.bench.metrics` (test units resampled,
-with the repetitions when a task has several; the same resamples for every model of a task, so
-differences are paired).
+Every comparison rests on the unit bootstrap of :mod:`gearbench.bench.metrics` (test units resampled;
+the same resamples for every model of a task, so differences are paired) and, when a task has several
+CV repetitions, on the between-repetition variance of :mod:`gearbench.bench.refit` (refit variance).
 
 **Family-wise control.**  The claims of a task are all the pairwise differences of its models' main
 scores.  They are judged together by a *simultaneous max-T band* (single-step, Westfall & Young
 1993; Romano & Wolf 2005): with the bootstrap standard error ``se_ij`` of every pair's difference
 ``d_ij``, the critical value ``c`` is the (1 − α) quantile over resamples of
 ``max_ij |d*_ij − d_ij| / se_ij``, carried to Student's t with units − 1 degrees of freedom (the
-standard errors are estimated from the units), and every band is ``d_ij ± c·se_ij``.  All bands cover their true
+standard errors are estimated from the units), and every band is ``d_ij ± c·se_ij``.  With repetitions
+``se_ij² = V_u + V_r`` (unit bootstrap + between-repetition variance of the difference / R), the
+resampled deviations include normal refit deviations of every model, and ``c`` is carried to t at each
+pair's Satterthwaite degrees of freedom (3 repetitions give the refit part 2).  All bands cover their true
 differences at once with probability ≈ 1 − α, so the probability of *any* false "beats" on a task
 is ≤ α whatever the number of models (checked by ``experiments/calibration_study.py``).
 

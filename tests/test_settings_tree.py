@@ -43,6 +43,7 @@ HOMONYMS: dict[tuple[str, str], str] = {
     ("gearbench.signals", "method"): "the interpolation or filter algorithm of a signal operation",
     ("gearbench.signals", "fs"): "the sampling rate of the signal a signal operation processes",
     ("gearbench.bench.metrics", "method"): "the percentile interpolation of a bootstrap interval",
+    ("gearbench.bench.refit", "method"): "the percentile interpolation of a bootstrap interval",
     ("gearbench.recordings", "revolutions"): "revolutions per analysis window of a recording",
     ("gearbench.recordings", "fs"): "the sampling rate of a recording read from a file",
     ("gearbench.testing", "rtol"): "the tolerance of the SciPy reference integration of the test oracles",
@@ -53,12 +54,8 @@ HOMONYMS: dict[tuple[str, str], str] = {
 }
 
 #: (module, name) -> why a duplicate is still there: files another change of this round owns.  Same rule as
-#: HOMONYMS (an entry that matches nothing fails); the lead empties it after the merge.
-KNOWN_DUPLICATES: dict[tuple[str, str], str] = {
-    ("gearbench.bench.analysis", "n_boot"): "analyse(n_boot=1000): bench/analysis.py belongs to another change",
-    ("gearbench.recordings.simreal", "n_boot"): "evaluate(n_boot=1000): gearbench/recordings belongs to another "
-                                                "change",
-}
+#: HOMONYMS (an entry that matches nothing fails); empty: every duplicate is gone.
+KNOWN_DUPLICATES: dict[tuple[str, str], str] = {}
 
 
 def _modules():

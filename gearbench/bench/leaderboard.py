@@ -63,8 +63,9 @@ def _columns(tr: TaskResult) -> list:
 
 def _header(tr: TaskResult, datasets: dict | None = None) -> str:
     seeds = ", ".join(map(str, tr.seeds))
-    reps = (f"{len(tr.seeds)} of {tr.protocol['repetitions']} repetitions (seeds {seeds}; repetitions resampled "
-            "with the units: refit variance inside the intervals)" if tr.refit_variance else
+    reps = (f"{len(tr.seeds)} of {tr.protocol['repetitions']} repetitions (seeds {seeds}; refit variance inside "
+            "the intervals: unit-bootstrap + between-repetition variance, Student's t at the Satterthwaite df)"
+            if tr.refit_variance else
             f"1 of {tr.protocol['repetitions']} repetitions (seed {seeds}; no refit variance in the intervals)")
     return (f"{tr.name}: {tr.main} (task v{tr.version}, dataset {dataset_key(tr.dataset, datasets)}; "
             f"{tr.n_folds}-fold over units × {reps}; 95 % intervals: bootstrap over {tr.n_units} test units, "
@@ -113,7 +114,8 @@ def calibration_note(tr: TaskResult) -> str:
         if math.floor(a * lo) == 0:
             parts.append(f"the {a:.0%} threshold is the calibration maximum for {lo} recordings (attainable "
                          f"FPR ≥ 1/{lo + 1} = {1 / (lo + 1):.1%}, not {a:.0%})")
-    parts.append("calibration units resampled inside the FPR/TPR intervals" if tr.calibration_resampled else
+    parts.append("calibration units' uncertainty inside the FPR/TPR intervals (linearised over test and "
+                 "calibration units)" if tr.calibration_resampled else
                  "thresholds held fixed in the FPR/TPR intervals (records without calibration scores)")
     return "; ".join(parts)
 
@@ -162,7 +164,9 @@ def paired_markdown(board: Board) -> str:
         label = SCORES[tr.main][0]
         best = tr.models[0]
         out.append(f"#### {tr.name}: best {best.model} ({label} {_fmt(best.scores[tr.main][0])}, P(best) "
-                   f"{_fmt(best.p_best, 2)}); margin δ = {tr.margin:g}, max-T critical value {_fmt(tr.crit, 2)}\n")
+                   f"{_fmt(best.p_best, 2)}); margin δ = {tr.margin:g}, max-T critical value {_fmt(tr.crit, 2)}"
+                   + (f" (per pair up to {_fmt(tr.crit_max, 2)}: t at the Satterthwaite df of the unit and refit "
+                      "components)" if tr.refit_variance and tr.crit_max > tr.crit else "") + "\n")
         out.append(f"| model | Δ {label} vs best [simultaneous 95 % band] | n | P(best) | verdict |")
         out.append("|---|---|---|---|---|")
         pb = {m.model: m.p_best for m in tr.models}

@@ -113,7 +113,7 @@ def _main_replicates(by_model: dict, boot, seeds: list) -> dict:
     return out
 
 
-def compare(records: list, specs: dict, *, n_boot: int = 1000) -> list:
+def compare(records: list, specs: dict, *, n_boot: int | None = None) -> list:
     """:class:`TrackComparison` of every task run on both datasets of a pair (:func:`pair_datasets`)."""
     from . import metrics
     from .leaderboard import BOOT_SEED
@@ -138,7 +138,8 @@ def compare(records: list, specs: dict, *, n_boot: int = 1000) -> list:
             reps = {tr: _main_replicates({m: recs[task][m] for m in models}, boot, seeds)
                     for tr, recs in (("ideal", fi), ("field", ff))}
             main, kind = first["main_score"], first["kind"]
-            tc = TrackComparison(task, kind, main, iname, fname, int(units["ideal"].size), len(seeds), n_boot)
+            tc = TrackComparison(task, kind, main, iname, fname, int(units["ideal"].size), len(seeds),
+                                 int(boot.picks.shape[0]))
             for tr in ("ideal", "field"):
                 getattr(tc, tr).update({m: (p, *metrics.interval(r)) for m, (p, r) in reps[tr].items()})
             pi = np.array([reps["ideal"][m][0] for m in models])

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 
-def evaluate(scores, det, *, n_boot: int = 1000, seed: int = 0) -> dict:
+def evaluate(scores, det, *, n_boot: int | None = None, seed: int = 0) -> dict:
     """The sim→real record of a scored set (``scores`` from :func:`.score.score_set`)."""
     from ..bench.metrics import StratifiedAUROC, UnitBootstrap, interval
     from ..bench.tasks import get
@@ -33,6 +33,10 @@ def evaluate(scores, det, *, n_boot: int = 1000, seed: int = 0) -> dict:
     if y.all() or not y.any():
         raise ValueError(f"the sim→real task needs healthy and cracked scored recordings, got {int(y.sum())} "
                          f"cracked of {y.size}")
+    if n_boot is None:
+        from .. import _settings as T
+
+        n_boot = T.default("n_boot")
     boot = UnitBootstrap(per["machine"].to_numpy(), n_boot=n_boot, seed=seed)
     col = boot.columns(per["machine"].to_numpy())
     stat = StratifiedAUROC(y, per["score"].to_numpy(), np.zeros(y.size, dtype=int), col, boot.units.size)

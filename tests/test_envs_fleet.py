@@ -250,3 +250,21 @@ def test_threads_do_not_change_results(kw):
     two.close()
     with pytest.raises(ValueError, match="threads"):
         GearFleetVectorEnv(4, threads=0, **kw)
+
+
+def test_copy_false_returns_the_buffers_with_the_same_values(kw):
+    """``copy=False`` hands out the env's own buffers (no allocation per step), with the values of ``copy=True``."""
+    a_env, b_env = GearFleetVectorEnv(4, **kw), GearFleetVectorEnv(4, copy=False, **kw)
+    o1, o2 = a_env.reset(seed=5)[0], b_env.reset(seed=5)[0]
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(2)
+    first = None
+    for _ in range(15):
+        act = _actions(rng, 4, 3)
+        r1, r2 = a_env.step(act), b_env.step(act.astype(np.int32))
+        for x, y in zip(r1[:4], r2[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        first = r2[0] if first is None else first
+        assert r2[0] is first  # the same buffer every step
+    with pytest.raises(TypeError, match="copy"):
+        GearFleetVectorEnv(2, copy="no", **kw)

@@ -4,9 +4,10 @@
 
 GearFleet-v0 (the default fleet, bank fidelity, shipped feature bank): the vector env
 (:class:`gearbench.envs.vector.GearFleetVectorEnv`, ``--envs`` fleets, the numba kernel on ``--threads`` threads,
-each over its share of the fleets) against the scalar env (:class:`gearbench.envs.fleet.GearFleetEnv`, one fleet in
-Python) in the same run, with the same pre-drawn actions (per unit 90 % full load, 4 % / 3 % derated, 2 % inspect, 1
-% replace).  One env-step is one step of one fleet.  Each figure is printed twice: per wall second, and per CPU
+each over its share of the fleets, ``copy=False``: its preallocated buffers are returned, nothing is allocated per
+step) against the scalar env (:class:`gearbench.envs.fleet.GearFleetEnv`, one fleet in Python) in the same run, each
+warmed up first, with the same pre-drawn actions (per unit 90 % full load, 4 % / 3 % derated, 2 % inspect, 1 %
+replace).  One env-step is one step of one fleet.  Each figure is printed twice: per wall second, and per CPU
 second of this process (``time.process_time``, all threads) times the thread count — on a machine shared with other
 jobs the wall figure is what this run got, the CPU figure what the code does with the cores it is given; the load
 average is printed with them. Targets: vector ≥ 1,000,000 env-steps/s with 1,024 envs on 2 cores, and ≥ 20 × the
@@ -37,10 +38,11 @@ def vector_rate(n_envs: int, n_steps: int, threads: int) -> tuple[float, float]:
     """(wall, CPU) env-steps per second of the vector env; the CPU figure scaled by ``threads``."""
     from gearbench.envs.vector import GearFleetVectorEnv
 
-    vec = GearFleetVectorEnv(n_envs, threads=threads)
+    vec = GearFleetVectorEnv(n_envs, threads=threads, copy=False)
     acts = _actions(64, n_envs, vec.model.n_units)
     vec.reset(seed=0)
-    vec.step(acts[0])  # JIT / cache load
+    for i in range(8):  # JIT / cache load, thread start
+        vec.step(acts[i])
     w0, c0 = time.perf_counter(), time.process_time()
     for i in range(n_steps):
         vec.step(acts[i % 64])
@@ -58,6 +60,9 @@ def scalar_rate(n_steps: int, make: bool = False) -> tuple[float, float]:
 
     env = gym.make(FLEET_ENV_ID) if make else GearFleetEnv()
     acts = _actions(n_steps, 1, env.unwrapped.model.n_units)[:, 0]
+    env.reset(seed=0)
+    for a in acts[:200]:  # warm-up (growth tables, first calls)
+        env.step(a)
     env.reset(seed=0)
     w0, c0 = time.perf_counter(), time.process_time()
     for a in acts:

@@ -55,6 +55,10 @@ UNIT_OBS_EXTRA = 7  # speed, load, hours since replacement / inspection, inspect
 FLEET_OBS = 3       # spares on hand, steps to the next arrival, time fraction
 
 _M64 = (1 << 64) - 1
+#: The per-env helpers are inlined into :func:`fleet_step` at numba-IR level: as separate functions each call
+#: passed its ~20 arrays with a reference-count increment and decrement per array (atomic operations), which
+#: cost more than the physics (measured: 0.67 → 1.09 million env-steps per CPU-second).
+_INLINE = {**JIT_OPTIONS, "inline": "always"}
 
 
 @njit(**JIT_OPTIONS)
@@ -107,7 +111,7 @@ def _interp(x, xp, fp, k, n):
     return slope * (x - xp[k, lo]) + fp[k, lo]
 
 
-@njit(**JIT_OPTIONS)
+@njit(**_INLINE)
 def _table_advance(depth, c_cycles, k, tdep, tg, tlen, arrest, fail, grows):
     """:meth:`GrowthTable.advance` of table k: (new depth, share of c_cycles used)."""
     if depth >= fail[k]:
@@ -122,7 +126,7 @@ def _table_advance(depth, c_cycles, k, tdep, tg, tlen, arrest, fail, grows):
     return _interp(g_new, tg, tdep, k, n), 1.0
 
 
-@njit(**JIT_OPTIONS)
+@njit(**_INLINE)
 def _crack_advance(fstate, e, u, hours, cph, k, tdep, tg, tlen, arrest, fail, grows):
     """:meth:`CrackState.advance` on fstate[e, u]: returns (failed, hours run)."""
     run = 0.0
@@ -144,7 +148,7 @@ def _crack_advance(fstate, e, u, hours, cph, k, tdep, tg, tlen, arrest, fail, gr
     return False, hours
 
 
-@njit(**JIT_OPTIONS)
+@njit(**_INLINE)
 def _new_pinion(key, e, u, fstate, istate, par):
     """Fresh material draws (stream MATERIAL, counter = pinion number) of unit u of env e."""
     k = istate[e, u, 3]
@@ -171,7 +175,7 @@ def _new_pinion(key, e, u, fstate, istate, par):
     istate[e, u, 3] = k + 1
 
 
-@njit(**JIT_OPTIONS)
+@njit(**_INLINE)
 def _observe(e, key, counter, fstate, istate, timers, tstep, par, speeds_hz, loads, bank, feat_cols, obs):
     """Write the observation of env e (measurement stream counter ``counter``)."""
     n_units = fstate.shape[1]
@@ -215,7 +219,7 @@ def _observe(e, key, counter, fstate, istate, timers, tstep, par, speeds_hz, loa
     obs[e, b + 2] = tstep[e] / par[_HORIZON]
 
 
-@njit(**JIT_OPTIONS)
+@njit(**_INLINE)
 def _reset_one(e, fstate, istate, timers, tstep, keys, par, n_speeds):
     key = keys[e]
     for u in range(fstate.shape[1]):
@@ -230,7 +234,7 @@ def _reset_one(e, fstate, istate, timers, tstep, keys, par, n_speeds):
     tstep[e] = 0
 
 
-@njit(**JIT_OPTIONS)
+@njit(**_INLINE)
 def _step_one(e, actions, fstate, istate, timers, tstep, keys, par, cph, action_load, loads, tdep, tg, tlen,
               arrest, fail, grows, counts, service):
     """One step of env e; returns its cost.  ``counts[e]``: failures, replacements, inspections, unserved.
@@ -333,6 +337,15 @@ def _step_one(e, actions, fstate, istate, timers, tstep, keys, par, cph, action_
             istate[e, u, 2] = 1
     tstep[e] = c
     return cost
+
+
+@njit(**JIT_OPTIONS)
+def actions_in_range(actions, n_actions):
+    """True if every entry of the int64 array ``actions`` is in 0..n_actions − 1."""
+    ok = True
+    for x in actions.flat:
+        ok &= 0 <= x < n_actions
+    return ok
 
 
 @njit(**JIT_OPTIONS)

@@ -10,6 +10,9 @@ episode keys, and the autoreset mode is ``NEXT_STEP`` (the step after a truncati
 first observation with reward 0).  With the same seeds and actions it returns the observations, rewards and flags of
 ``SyncVectorEnv([GearFleetEnv(**params)] * num_envs)`` step for step (tested).
 
+``copy`` (as in ``SyncVectorEnv``): True returns fresh arrays from ``reset`` and ``step``; False returns the env's
+own preallocated buffers, overwritten in place by the next call (no allocation per step; what training loops that
+consume each batch at once want).
 ``infos`` is empty at every step (building per-fleet dicts would cost more than the step); the state is
 readable instead: :attr:`depth` (true crack depths, m, for references that know the state),
 :attr:`down` and :attr:`counts` (failures, replacements, inspections, unserved requests of the episode).
@@ -27,7 +30,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _fleet_kernels as k
-from .fleet import FleetModel
+from .fleet import N_ACTIONS, FleetModel
 
 
 class GearFleetVectorEnv(VectorEnv):
@@ -41,12 +44,16 @@ class GearFleetVectorEnv(VectorEnv):
 
     metadata: ClassVar[dict] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, render_mode=None, threads: int | None = None, **params):
+    def __init__(self, num_envs: int = 1, render_mode=None, threads: int | None = None, copy: bool = True,
+                 **params):
         if render_mode is not None:
             raise ValueError(f"render_mode = {render_mode!r} is not one of [None]")
         if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} is outside the allowed range: an integer >= 1")
         self.num_envs = int(num_envs)
+        if not isinstance(copy, (bool, np.bool_)):
+            raise TypeError(f"copy = {copy!r} is not a bool")
+        self.copy = bool(copy)
         self.render_mode = None
         self.model = m = FleetModel(**params)
         self.single_observation_space, self.single_action_space = m.spaces()
@@ -123,7 +130,7 @@ class GearFleetVectorEnv(VectorEnv):
         self._draw_keys(mask)
         self._kernel(self._no_actions, mask)
         self._needs_reset[:] = False
-        return self._obs.copy(), {}
+        return (self._obs.copy() if self.copy else self._obs), {}
 
     def close_extras(self, **kwargs) -> None:
         """Stop the worker threads."""
@@ -136,18 +143,21 @@ class GearFleetVectorEnv(VectorEnv):
         """Step every fleet (those truncated at the last step are reset instead: next-step autoreset)."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(actions)
+        a = actions if isinstance(actions, np.ndarray) else np.asarray(actions)
         n_u = self.model.n_units
         if a.dtype.kind not in "iu":
             raise TypeError(f"actions have dtype {a.dtype}, not integers; allowed: integers 0..4")
         if a.shape != (self.num_envs, n_u):
             raise ValueError(f"actions have shape {a.shape}, expected ({self.num_envs}, {n_u})")
-        if a.size and (a.min() < 0 or a.max() >= 5):
+        if a.dtype != np.int64 or not a.flags.c_contiguous:
+            a = np.ascontiguousarray(a, dtype=np.int64)
+        if not k.actions_in_range(a, N_ACTIONS):
             raise ValueError("actions hold values outside the allowed range 0..4")
-        a = np.ascontiguousarray(a, dtype=np.int64)
-        mask = self._needs_reset.copy()
+        mask = self._needs_reset  # read by the kernel before the flags are updated below
         if mask.any():
             self._draw_keys(mask)
         self._kernel(a, mask)
         self._needs_reset[:] = self._trunc
+        if not self.copy:
+            return self._obs, self._reward, self._term, self._trunc, {}
         return self._obs.copy(), self._reward.copy(), self._term.copy(), self._trunc.copy(), {}

@@ -1,14 +1,17 @@
-"""Headroom of ``gearbench/GearFleet-v0``: reference, best tuned heuristic and PPO; writes docs/policies/fleet.md.
+"""Headroom of ``gearbench/GearFleet-v0``: references, tuned heuristics, learned policies -> docs/policies/fleet.md.
 
-    nice -n 10 python experiments/fleet_headroom.py [--tune 100] [--eval 200] [--train-s 600]
-                                                    [--model data/models/fleet_ppo] [--skip-train]
+    nice -n 10 python experiments/fleet_headroom.py [--tune 100] [--eval 200] [--train fleet_cem]
+                                                    [--train-s 300] [--models data/models]
 
 Protocol (:mod:`gearbench.envs.fleet_evaluation`): every policy's parameters by grid search on ``--tune``
-tuning episodes (tuning bank); PPO trained for ``--train-s`` CPU-seconds on the tuning bank, its checkpoint
-chosen on the tuning episodes and saved to ``--model`` (``--skip-train`` evaluates the saved one); the best
-heuristic is the one with the lowest *tuning* cost; evaluation on the three evaluation banks with
-``--eval`` episodes each (their own seeds), common random numbers across policies; SEs include the
-between-bank variance.  numba and torch run on one thread each.
+tuning episodes (tuning bank; the belief-state reference also learns its feature likelihoods there); the
+learned policies named by ``--train`` are trained for ``--train-s`` CPU-seconds each on the tuning bank, the
+checkpoint chosen on the tuning episodes and saved to ``<--models>/<name>`` (the others are evaluated from
+their saved model files; ``--train`` with no name trains none); the best heuristic is the one with the
+lowest *tuning* cost; evaluation on the three evaluation banks with ``--eval`` episodes each (their own
+seeds), common random numbers across policies; SEs include the between-bank variance.  numba and torch run
+on one thread each.  Two references: ``fleet_belief`` sees what every policy sees (the near-optimal
+reference of the targets), ``fleet_true_state`` sees the true crack depths (a clairvoyant bound).
 """
 
 from __future__ import annotations
@@ -46,9 +49,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tune", type=int, default=100)
     ap.add_argument("--eval", type=int, default=200)
-    ap.add_argument("--train-s", type=float, default=600.0)
-    ap.add_argument("--model", default="data/models/fleet_ppo")
-    ap.add_argument("--skip-train", action="store_true")
+    ap.add_argument("--train", nargs="*", default=["fleet_cem"], help="learned policies to train")
+    ap.add_argument("--train-s", type=float, default=300.0, help="CPU-seconds of training per policy")
+    ap.add_argument("--models", default="data/models")
     ap.add_argument("--out", default=str(OUT))
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -57,11 +60,15 @@ def main(argv=None) -> int:
     tune_vec = fe.make_vector(args.tune, fe.TUNING_BANK)
     tuned, tuning_cost = {}, {}
     names = registry.names(FLEET_ENV_ID)
+
+    def build(name, params):  # a policy that learns from the tuning environment does so here
+        return registry.build(name, params).fit(tune_vec)
+
     for name in names:
         entry = registry.get(name)
         if entry.model:
             continue
-        best, scores = fe.tune(entry, tune_vec, tune_seeds, registry.build)
+        best, scores = fe.tune(entry, tune_vec, tune_seeds, build)
         tuned[name] = best
         tuning_cost[name] = min(s["mean_cost"] for s in scores)
         log.info("tuned %s: %s (%.3f, %d settings)", name, best, tuning_cost[name], len(scores))
@@ -70,16 +77,17 @@ def main(argv=None) -> int:
         return float(fe.rollout(policy, tune_vec, tune_seeds)["cost"].mean())
 
     learned = [n for n in names if registry.get(n).model]
-    train_record = None
+    train_records = {}
     for name in learned:
-        if not args.skip_train:
-            train_record = registry.get(name).trainer(args.model, time_limit_s=args.train_s, select=score,
-                                                      total_timesteps=50_000_000)
-            log.info("trained %s: %s", name, train_record["checkpoints"])
-        pol = registry.build(name, model=args.model)
+        path = str(Path(args.models) / name)
+        if name in args.train:
+            rec = registry.get(name).trainer(path, time_limit_s=args.train_s, select=score,
+                                             total_timesteps=50_000_000)
+            log.info("trained %s in %s CPU-s", name, rec["train_cpu_s"])
+        pol = registry.build(name, model=path)
         tuned[name] = pol.params()
         tuning_cost[name] = score(pol)
-        train_record = train_record or pol.meta
+        train_records[name] = pol.meta
 
     results = {name: [] for name in tuned}
     for bank in fe.EVALUATION_BANKS:
@@ -87,11 +95,15 @@ def main(argv=None) -> int:
         vec = fe.make_vector(args.eval, bank)
         for name, params in tuned.items():
             entry = registry.get(name)
-            pol = registry.build(name, model=args.model) if entry.model else registry.build(name, params)
+            pol = (registry.build(name, model=str(Path(args.models) / name)) if entry.model
+                   else build(name, params))
             results[name].append(fe.rollout(pol, vec, seeds))
         log.info("evaluated bank %d", bank)
 
     kinds = {n: registry.get(n).kind for n in tuned}
+    for n in tuned:
+        if getattr(registry.get(n).factory, "uses_state", False):
+            kinds[n] = "bound (sees the true depth)"
     heur = [n for n in tuned if kinds[n] == "heuristic"]
     best_h = min(heur, key=lambda n: tuning_cost[n])
     cost = {n: [r["cost"] for r in results[n]] for n in tuned}
@@ -118,19 +130,35 @@ def main(argv=None) -> int:
                      f"{fail:.2f} | {repl:.2f} | {insp:.2f} |")
     lines += ["", f"Best heuristic (lowest tuning cost): `{best_h}`.", "",
               "| comparison | paired difference (cost) | relative | difference / SE |", "|---|---|---|---|"]
+    verdicts = []
     for n in tuned:
         if n == best_h or kinds[n] == "heuristic":
             continue
         d = fe.paired(cost[n], cost[best_h])
         lines.append(f"| {n} − {best_h} | {d['mean']:+.2f} ± {d['se']:.2f} | {100 * d['relative']:+.1f} % | "
                      f"{d['z']:+.1f} |")
-    if train_record is not None:
-        rec = train_record
-        cps = "; ".join(f"{c['timesteps']} steps: {c['tuning_cost']:.2f}" for c in rec.get("checkpoints", []))
-        took = (f"{rec['train_cpu_s']} CPU-s ({rec.get('train_wall_s')} s wall)" if "train_cpu_s" in rec
-                else f"{rec.get('train_s')} s wall")
-        lines += ["", f"PPO: {rec.get('total_timesteps')} environment steps in {took}; tuning cost of its "
-                  f"checkpoints ({cps}); selected: {rec.get('selected')} steps."]
+        if kinds[n] == "reference":
+            ok = d["relative"] <= -0.15 and d["z"] <= -5
+            verdicts.append(f"Reference `{n}` ≥ 15 % cheaper than `{best_h}` and ≥ 5 paired SE: "
+                            f"{'met' if ok else 'not met'} ({-100 * d['relative']:.1f} % cheaper, {-d['z']:.1f} SE).")
+        elif kinds[n] == "learned":
+            ok = d["z"] <= -3
+            verdicts.append(f"Learned `{n}` better than `{best_h}` by ≥ 3 paired SE: {'met' if ok else 'not met'} "
+                            f"({-d['z']:+.1f} SE).")
+    lines += [""] + [f"- {v}" for v in verdicts]
+    for name, rec in train_records.items():
+        if "history" in rec:
+            hist = ", ".join(f"{h['tuning_cost']:.1f}" for h in rec["history"])
+            lines += ["", f"`{name}`: cross-entropy method, {rec['iterations']} iterations ({rec['total_timesteps']} "
+                      f"environment steps) in {rec['train_cpu_s']} CPU-s ({rec['train_wall_s']} s wall); tuning cost "
+                      f"of the iteration means: {hist}; selected: "
+                      f"iteration {rec['selected']}."]
+        elif "checkpoints" in rec:
+            cps = "; ".join(f"{c['timesteps']} steps: {c['tuning_cost']:.2f}" for c in rec["checkpoints"])
+            took = (f"{rec['train_cpu_s']} CPU-s ({rec.get('train_wall_s')} s wall)" if "train_cpu_s" in rec
+                    else f"{rec.get('train_s')} s wall")
+            lines += ["", f"`{name}`: PPO, {rec.get('total_timesteps')} environment steps in {took}; tuning cost of "
+                      f"its checkpoints ({cps}); selected: {rec.get('selected')} steps."]
     lines += ["", f"Script CPU time: {time.process_time() - t_start:.0f} s.", ""]
     Path(args.out).write_text("\n".join(lines))
     log.info("wrote %s", args.out)

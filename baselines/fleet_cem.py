@@ -1,0 +1,191 @@
+"""Learned policy of ``gearbench/GearFleet-v0``: a shared linear per-gearbox policy, cross-entropy method.
+
+One linear policy shared by every gearbox of the fleet, trained by the cross-entropy method on the
+vectorised environment.
+
+Policy (:class:`FleetCEM`): every unit of the fleet uses the same weights W (parameter sharing over the fleet).
+Its input (:class:`UnitInputs`, the policy's own transform, also at evaluation) is the unit's block of the
+observation with the fleet state: log of every feature ratio and their exponentially weighted average
+(weight :data:`EWMA`, restarted on a new pinion), hours since replacement and since inspection (/ 1000 h),
+inspection found (0/1), inspected depth (/ 1 mm), down (0/1), spares on hand (/ stock), steps to the next
+spare (/ lead time), time fraction, 1.  Action of the unit: argmax of the five logits x·W.
+
+Training (:func:`train`): the cross-entropy method (Rubinstein 1999; a derivative-free policy search over
+W ~ N(μ, diag σ²)).  Each iteration draws ``population`` weight sets, runs every one on the same
+``episodes`` training episodes (one :class:`~gearbench.envs.vector.GearFleetVectorEnv` of population ×
+episodes fleets on the tuning bank, fresh episode seeds from ``TRAIN_SEED0`` each iteration, common random
+numbers within it), refits μ, σ to the ``elite`` cheapest, with σ floored at ``sigma_floor``.  The mean of
+every iteration is scored on the tuning episodes (``select``); the best is saved (evaluation episodes are
+never seen).  Model file: :mod:`gearbench.envs.model_files` (``W`` + JSON metadata; no pickle).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from gearbench.envs import FLEET_ENV_ID, model_files
+from gearbench.envs.evaluation import TRAIN_SEED0
+from gearbench.envs.policies import register
+
+from .fleet_policies import FleetPolicy
+
+EWMA = 0.3
+N_ACTIONS = 5
+DEFAULTS = {"population": 32, "elite": 6, "episodes": 32, "iterations": 200, "sigma0": 0.5, "sigma_floor": 0.05,
+            "full_load_prior": 1.0}
+
+
+def n_inputs(model) -> int:
+    """Length of one unit's input vector."""
+    return 2 * len(model.features) + 9
+
+
+class UnitInputs:
+    """The policy's input transform (see the module doc); stateful per fleet (the EWMA)."""
+
+    def __init__(self, model):
+        self.m = model
+        self.nf = len(model.features)
+        self.cols = [model.field(n) for n in ("hours_since_replacement", "hours_since_inspection", "inspection",
+                                              "inspected_depth", "down")]
+
+    def start(self, n_envs: int) -> None:
+        self._ew = np.zeros((n_envs, self.m.n_units, self.nf))
+        self._age = np.zeros((n_envs, self.m.n_units))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        m, nf = self.m, self.nf
+        n = len(obs)
+        if not hasattr(self, "_ew") or len(self._ew) != n:
+            self.start(n)
+        u = obs[:, :m.n_units * m.unit_width].reshape(n, m.n_units, m.unit_width).astype(np.float64)
+        age = u[:, :, self.cols[0]]
+        new = (age < self._age) | (obs[:, -1:] == 0.0)
+        self._age = age
+        x = np.log(np.maximum(u[:, :, :nf], 1e-6))
+        self._ew[new] = 0.0
+        self._ew = (1 - EWMA) * self._ew + EWMA * x
+        out = np.empty((n, m.n_units, n_inputs(m)))
+        out[:, :, :nf] = x
+        out[:, :, nf:2 * nf] = self._ew
+        out[:, :, 2 * nf] = age / 1000.0
+        out[:, :, 2 * nf + 1] = u[:, :, self.cols[1]] / 1000.0
+        out[:, :, 2 * nf + 2] = u[:, :, self.cols[2]] > 0.5
+        out[:, :, 2 * nf + 3] = u[:, :, self.cols[3]] / 1e-3
+        out[:, :, 2 * nf + 4] = u[:, :, self.cols[4]]
+        out[:, :, 2 * nf + 5] = obs[:, None, -3] / m.spares
+        out[:, :, 2 * nf + 6] = obs[:, None, -2] / max(m.lead_time, 1)
+        out[:, :, 2 * nf + 7] = obs[:, None, -1]
+        out[:, :, 2 * nf + 8] = 1.0
+        return out
+
+
+class FleetCEM(FleetPolicy):
+    """Shared linear per-unit policy from a model file written by :func:`train` (or its weights ``W``)."""
+
+    name = "fleet_cem"
+
+    def __init__(self, model=None, weights: np.ndarray | None = None, meta: dict | None = None):
+        if weights is None:
+            arrays, meta = model_files.load(model)
+            if "W" not in arrays:
+                raise ValueError(f"model file {model!r} holds no weights 'W'")
+            weights = arrays["W"]
+        w = np.asarray(weights, dtype=float)
+        if w.ndim != 2 or w.shape[1] != N_ACTIONS:
+            raise ValueError(f"weights have shape {w.shape}, expected (n_inputs, {N_ACTIONS})")
+        self.W, self.meta = w, dict(meta or {})
+        self.model_path = None if model is None else str(model)
+
+    def bind(self, env):
+        super().bind(env)
+        self.inputs = UnitInputs(self.model)
+        if self.W.shape[0] != n_inputs(self.model):
+            raise ValueError(f"model expects {self.W.shape[0]} inputs per unit, this environment gives "
+                             f"{n_inputs(self.model)}")
+        return self
+
+    def start(self, n_envs):
+        self.inputs.start(n_envs)
+
+    def forget(self, rows):
+        self.inputs._ew[rows] = 0.0
+        self.inputs._age[rows] = 0.0
+
+    def decide(self, obs, depth):
+        return (self.inputs(obs) @ self.W).argmax(axis=2).astype(np.int64)
+
+    def params(self):
+        return {"model": self.model_path, **{k: self.meta.get(k) for k in ("iterations", "selected")}}
+
+
+class _Population(FleetPolicy):
+    """``P`` weight sets acting on P consecutive blocks of fleets of one vector env (training only)."""
+
+    def __init__(self, weights: np.ndarray):
+        self.Ws = weights  # (P, n_inputs, 5)
+
+    def bind(self, env):
+        super().bind(env)
+        self.inputs = UnitInputs(self.model)
+        return self
+
+    def start(self, n_envs):
+        self.inputs.start(n_envs)
+
+    def decide(self, obs, depth):
+        x = self.inputs(obs)
+        p = len(self.Ws)
+        xb = x.reshape(p, len(obs) // p, self.n_units, -1)
+        return np.einsum("peui,pia->peua", xb, self.Ws).argmax(axis=3).reshape(len(obs), self.n_units)
+
+
+def train(out, env_kwargs: dict | None = None, seed: int = 0, time_limit_s: float = 600.0, select=None,
+          **hyper) -> dict:
+    """Run the cross-entropy method and save the iteration mean that ``select`` ranks best to ``out``.
+
+    ``time_limit_s``: budget in CPU seconds of this process; ``select(policy) -> mean tuning cost``
+    (required).  Returns the training record (also in the model's metadata).
+    """
+    from gearbench.envs.fleet_evaluation import TUNING_BANK, make_vector, rollout
+
+    if select is None:
+        raise ValueError("select = None: give the function that scores a policy on the tuning episodes")
+    hp = {**DEFAULTS, **{k: v for k, v in hyper.items() if k in DEFAULTS}}
+    n_pop, n_elite, n_ep = int(hp["population"]), int(hp["elite"]), int(hp["episodes"])
+    if not 2 <= n_elite < n_pop:
+        raise ValueError(f"elite = {n_elite} must be in 2..population − 1 = {n_pop - 1}")
+    vec = make_vector(n_pop * n_ep, TUNING_BANK, **(env_kwargs or {}))
+    dim = n_inputs(vec.model)
+    rng = np.random.default_rng(seed)
+    mu = np.zeros((dim, N_ACTIONS))
+    mu[-1, 0] = hp["full_load_prior"]  # bias: start near "full load"
+    sigma = np.full((dim, N_ACTIONS), hp["sigma0"])
+    t0, w0 = time.process_time(), time.perf_counter()
+    history, best = [], None
+    for it in range(int(hp["iterations"])):
+        pop = mu + sigma * rng.standard_normal((n_pop, dim, N_ACTIONS))
+        seeds = [TRAIN_SEED0 + it * n_ep + i for i in range(n_ep)] * n_pop
+        cost = rollout(_Population(pop), vec, seeds)["cost"].reshape(n_pop, n_ep).mean(axis=1)
+        elite = pop[np.argsort(cost)[:n_elite]]
+        mu = elite.mean(axis=0)
+        sigma = np.maximum(elite.std(axis=0), hp["sigma_floor"])
+        score = float(select(FleetCEM(weights=mu)))
+        history.append({"iteration": it, "train_cost_best": float(cost.min()), "train_cost_mean": float(cost.mean()),
+                        "tuning_cost": score, "cpu_s": round(time.process_time() - t0, 1)})
+        if best is None or score < best[0]:
+            best = (score, it, mu.copy())
+        if time.process_time() - t0 >= time_limit_s:
+            break
+    record = {"env": FLEET_ENV_ID, "env_kwargs": env_kwargs or {}, "hyper": hp, "seed": seed, "ewma": EWMA,
+              "iterations": len(history), "history": history, "selected": best[1],
+              "total_timesteps": int(len(history) * n_pop * n_ep * vec.model.horizon),
+              "train_cpu_s": round(time.process_time() - t0, 1), "train_wall_s": round(time.perf_counter() - w0, 1)}
+    model_files.save(out, {"W": best[2]}, record)
+    return record
+
+
+register("fleet_cem", FleetCEM, model=True, trainer=train, kind="learned", env=FLEET_ENV_ID,
+         description="shared linear per-gearbox policy, cross-entropy method on the vectorised fleet env")

@@ -351,7 +351,7 @@ def _filter_and_decide(units, fresh, states, ages, pfail, act, cols, dec, n_c, n
 NEVER = 2.0
 #: Tuning grid (probabilities, steps, hours).
 PARAM_GRID = _grid(replace_threshold=(0.1, 0.2, 0.35, 0.5), derate_threshold=(0.1, NEVER),
-                   inspect_threshold=(0.2, NEVER), inspect_gap_hours=(24.0,), lookahead=(6, 20))
+                   inspect_threshold=(0.05, 0.1, 0.2, NEVER), inspect_gap_hours=(24.0,), lookahead=(6,))
 
 register("fleet_belief", FleetBelief, param_grid=PARAM_GRID, env=FLEET_ENV_ID, kind="reference",
          description="grid filter per gearbox on the features; acts on the posterior breakage probability")

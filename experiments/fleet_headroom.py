@@ -1,7 +1,7 @@
 """Headroom of ``gearbench/GearFleet-v0``: references, tuned heuristics, learned policies -> docs/policies/fleet.md.
 
     nice -n 10 python experiments/fleet_headroom.py [--tune 100] [--eval 200] [--train fleet_cem]
-                                                    [--train-s 300] [--models data/models]
+                                                    [--train-s 180] [--models data/models]
 
 Protocol (:mod:`gearbench.envs.fleet_evaluation`): every policy's parameters by grid search on ``--tune``
 tuning episodes (tuning bank; the belief-state reference also learns its feature likelihoods there); the
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     ap.add_argument("--tune", type=int, default=100)
     ap.add_argument("--eval", type=int, default=200)
     ap.add_argument("--train", nargs="*", default=["fleet_cem"], help="learned policies to train")
-    ap.add_argument("--train-s", type=float, default=300.0, help="CPU-seconds of training per policy")
+    ap.add_argument("--train-s", type=float, default=180.0, help="CPU-seconds of training per policy")
     ap.add_argument("--models", default="data/models")
     ap.add_argument("--env", nargs="*", default=[], metavar="NAME=JSON",
                     help="environment parameters other than the defaults, e.g. pod_a50=1e-4")
@@ -94,6 +94,9 @@ def main(argv=None) -> int:
             rec = registry.get(name).trainer(path, env_kwargs=env, time_limit_s=args.train_s, select=score,
                                              total_timesteps=50_000_000)
             log.info("trained %s in %s CPU-s", name, rec["train_cpu_s"])
+        if name not in args.train and not Path(path + ".npz").is_file():
+            log.warning("%s: no model file %s.npz, not evaluated (train it with --train %s)", name, path, name)
+            continue
         pol = registry.build(name, model=path)
         tuned[name] = pol.params()
         tuning_cost[name] = score(pol)

@@ -166,7 +166,7 @@ def test_no_module_finds_files_through_the_source_tree():
 
     import gearbench
 
-    allowed = {"fleet.py"}  # GearFleetEnv's default cache_dir ("cache/envs") is its own module's to change
+    allowed: set = set()
     bad = []
     for py in Path(gearbench.__file__).parent.rglob("*.py"):
         text = py.read_text()

@@ -52,9 +52,10 @@ they did before (common random numbers).  The episode key is drawn from ``self.n
 Feature bank
 ------------
 The bank of the default measurement (noise seed 0, the bank of ``GearInspection-v0``) is shipped
-(``data/featurebanks/``, read with its metadata and digest checked, see :mod:`gearbench.envs.measurement`);
-any other is built once (about a minute) and cached under ``cache_dir`` (``cache/envs`` by default) by the
-hash of everything that determines it (:meth:`FeatureBank.spec`).  ``bank_seed`` selects
+(``gearbench/data/featurebanks/``, read with its metadata and digest checked, see
+:mod:`gearbench.envs.measurement`); any other is built once (about a minute) and cached under ``cache_dir``
+(``<cache folder>/envs`` by default, :func:`gearbench.paths.cache_dir`) by the hash of everything that
+determines it (:meth:`FeatureBank.spec`).  ``bank_seed`` selects
 the noise of the bank: tune on one, evaluate on others.
 
 This module is the pure-Python reference implementation (one fleet); :mod:`gearbench.envs.vector` steps many
@@ -71,7 +72,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .. import _validate as v
-from .. import presets
+from .. import paths, presets
 from . import _fleet_kernels as k
 from .degradation import CrackGrowth, CrackState, EpisodeMaterial, root_stress
 from .measurement import DEFAULT_FEATURES, FeatureBank, MeasurementSettings, available_features, check_speeds
@@ -93,7 +94,7 @@ class FleetModel:
                  cost_failure: float = 10.0, price_per_hour: float = 0.1, crew_size: int = 1, spares: int = 1,
                  lead_time: int = 24, pod_a50: float = 0.3e-3, pod_beta: float = 0.3, growth: dict | None = None,
                  features=DEFAULT_FEATURES, measurement: dict | None = None, n_depths: int = 53,
-                 n_draws: int = 128, bank_seed: int = 0, cache_dir="cache/envs", progress: bool = False):
+                 n_draws: int = 128, bank_seed: int = 0, cache_dir=paths.DEFAULT_CACHE, progress: bool = False):
         self.n_units = v.integer("n_units", n_units, lo=1, hi=1024)
         self.system = presets.get(preset)
         self.step_hours = v.positive("step_hours", step_hours)
@@ -126,7 +127,8 @@ class FleetModel:
         self.bank_seed = v.integer("bank_seed", bank_seed, lo=0)
         self.bank = FeatureBank.get(self.system, self.growth, self.settings, self.speeds_rpm, self.loads,
                                     n_depths=self.n_depths, n_draws=self.n_draws, feature_names=self.features,
-                                    seed=self.bank_seed, cache_dir=cache_dir, progress=progress)
+                                    seed=self.bank_seed, cache_dir=paths.cache_or(cache_dir, "envs"),
+                                    progress=progress)
         # growth tables: nominal stress of load l at index l, its peak stress at n_loads + l
         stresses = [root_stress(self.system, t) for t in self.loads]
         stresses += [root_stress(self.system, t * self.peak_factor) for t in self.loads]

@@ -23,7 +23,9 @@ them once (:func:`gearbench.bench.leaderboard.analyse`) and writes into ``--out`
   distinguishable from zero (simultaneous over all costs); no rank claim over tasks sharing units; then, per
   task run on both tracks, Kendall τ between the ideal and the field track and who survives the sensor chain;
 * ``tracks.md`` — the ideal and field tracks compared (:mod:`gearbench.bench.track_comparison`): Kendall τ_b per
-  task with its paired unit-bootstrap interval, each model's main score on both tracks, which survive.
+  task with its paired unit-bootstrap interval, each model's main score on both tracks, which survive;
+* ``headline.md`` — the README's findings: per task the best model of each track, how many the band cannot
+  separate from it, τ_b and the survivors.
 
 The analyses 1–3 use the ideal track's records (the field track's tasks are in the leaderboard and ``tracks.md``).
 """
@@ -341,6 +343,34 @@ def plot_earliest(ear, path):
     save(fig, path)
 
 
+def headline_markdown(board, comps) -> str:
+    """The README's findings: per task on both tracks the best model with its interval and P(best), what the
+    simultaneous band says about the rest, and the ideal → field Kendall τ_b with the survivors."""
+    by_name = {tr.name: tr for tr in board.tasks.values()}
+    out = [f"Every verdict: the task's simultaneous 95 % max-T band (family-wise error 5 % per task), "
+           f"{len(next(iter(board.tasks.values())).seeds)} repetitions with their refit variance; *equivalent* "
+           f"within ±{verdicts.MARGINS['auroc']:g} AUROC / ±{verdicts.MARGINS['mae_mm']:g} mm MAE, else "
+           "*inconclusive* (never a tie).  *beats*: the band excludes 0 in its favour.\n",
+           "| task | ideal track: best [95 % CI] | not beaten by it | field track: best [95 % CI] | not beaten by it "
+           "| τ_b ideal → field [95 %] | survive the chain |",
+           "|---|---|---|---|---|---|---|"]
+
+    def best(name):
+        tr = by_name.get(name)
+        if tr is None:
+            return "—", "—"
+        b = tr.models[0]
+        rest = sum(1 for q in tr.paired if q["side"] != "worse")
+        return f"{b.model} {_ci(*b.scores[tr.main])} (P(best) {b.p_best:.2f})", f"{rest} of {len(tr.models) - 1}"
+
+    for c in comps:
+        i_best, i_rest = best(f"{c.task}@{c.ideal_dataset}")
+        f_best, f_rest = best(f"{c.task}@{c.field_dataset}")
+        out.append(f"| {c.task} ({c.ideal_dataset}) | {i_best} | {i_rest} | {f_best} | {f_rest} | "
+                   f"{c.tau[0]:.2f} [{c.tau[1]:.2f}, {c.tau[2]:.2f}] | {len(c.survivors)} of {len(c.kept)} |")
+    return "\n".join(out) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -371,6 +401,7 @@ def main(argv=None) -> int:
     write_text(out / "analysis.md", stamp + text)
     comps = track_comparison.compare(records, specs, n_boot=manifest.get("n_boot", N_BOOT))
     write_text(out / "tracks.md", stamp + track_comparison.markdown(comps))
+    write_text(out / "headline.md", stamp + headline_markdown(board, comps))
     write_text(out / "findings.md", stamp + findings_markdown(board, shifts)
                + "".join(s + "\n" for s in track_comparison.findings(comps)))
     tm = manifest["timings"]

@@ -40,14 +40,28 @@ DEFAULT_JSON = ('{"accuracy_check":"representative","angle_feedback":false,"drop
                 '"model":"6dof","n_slices":10,"points_per_mesh":25,"revolutions":4.0,"rtol":0.0005,'
                 '"steady_state_tol":1e-09,"substeps":null}')
 
-#: (config, dataset) -> content hash (the folder is <name>-<first 12 digits>)
+#: (config, dataset) -> content hash (the folder is <name>-<first 12 digits>) of the shipped quick config
 DATASETS = {
     ("quick.toml", "quick"): "1f811e26de34fda17131001e29013ae8156157c5d669b501ca652f382b102183",
-    ("leaderboard.toml", "main"): "23d76c1018a6227ca9bbc71eea348f70fd1c59a105bb0dc563ae81a8315d370f",
-    ("leaderboard.toml", "monitoring"): "c1b5d533340cb4d4860d1d5e793b1670c1164dfc8f51e3bc3e9899a316b73364",
 }
-#: the simulation settings digest of the three datasets above
+#: the simulation settings digest of the datasets above and of OLD_LEADERBOARD
 DATASET_SIMULATION = "8e99bab9691f0afdd13c6f125828d6eb6a6fadf3183c98eb21ebe940b9e9ade7"
+
+#: the leaderboard's two datasets as the config declared them when the settings table was introduced (the
+#: shipped config has since been resized for the field track, so its own hashes changed by design); their
+#: hashes, recorded before the table, prove that the table changed no dataset key
+_COMMON = {"preset": "A", "model": "6dof", "speeds_rpm": [2400.0, 3000.0], "revolutions": 2, "fs": 50000.0,
+           "points_per_mesh": 25, "n_slices": 10}
+OLD_LEADERBOARD = {
+    "main": ({**_COMMON, "scenarios": ["uniform", "parabolic_depth", "depth_and_length"],
+              "depths_mm": [0.0, 0.1, 0.2, 0.4, 0.8, 1.2, 1.6, 2.0, 2.4], "loads_nm": [40.0, 80.0],
+              "snr_db": [10.0, 20.0], "draws": 1, "units": 96},
+             "23d76c1018a6227ca9bbc71eea348f70fd1c59a105bb0dc563ae81a8315d370f"),
+    "monitoring": ({**_COMMON, "scenarios": ["uniform", "depth_and_length"],
+                    "depths_mm": [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.6, 0.8], "loads_nm": [60.0],
+                    "snr_db": [20.0], "draws": 2, "units": 48, "seed": 1},
+                   "c1b5d533340cb4d4860d1d5e793b1670c1164dfc8f51e3bc3e9899a316b73364"),
+}
 
 
 @pytest.mark.parametrize("changes", list(SIMULATION_DIGESTS), ids=lambda c: ",".join(k for k, _ in c) or "default")
@@ -63,10 +77,17 @@ def test_simulation_settings_canonical_json():
 def test_shipped_dataset_hashes(config, name):
     from gearbench.bench.config import load_config
 
-    # the shipped config: experiments/ of the source tree, or wherever the package data put it
-    path = next(p for p in (ROOT / "experiments" / config, *sorted(ROOT.glob(f"gearbench/**/{config}"))) if p.exists())
+    path = next(iter(sorted(ROOT.glob(f"gearbench/**/{config}"))))
     spec = load_config(path).datasets[name]
     assert spec.content_hash() == DATASETS[config, name]
+    assert spec.simulation_settings().digest() == DATASET_SIMULATION
+
+
+@pytest.mark.parametrize("name", list(OLD_LEADERBOARD))
+def test_earlier_leaderboard_dataset_hashes(name):
+    fields, digest = OLD_LEADERBOARD[name]
+    spec = DatasetSpec(name=name, **fields)
+    assert spec.content_hash() == digest
     assert spec.simulation_settings().digest() == DATASET_SIMULATION
 
 

@@ -250,6 +250,12 @@ def _folder_name(display: str) -> str:
     return display.replace(":", "_")
 
 
+
+def builtin_folders(name: str) -> tuple[Path, Path]:
+    """(results folder, datasets folder) of the built-in config ``name`` (under the cache folder)."""
+    cfg = load_config(name)
+    return cfg.results_dir, cfg.datasets_dir
+
 def load_config(path, *, allow_import: bool = False) -> BenchmarkConfig:
     """Read and validate a benchmark config (a TOML file, or the name of a built-in config); errors name the key.
 

@@ -29,7 +29,7 @@ from gearbench.envs import FLEET_ENV_ID, model_files
 from gearbench.envs.evaluation import TRAIN_SEED0
 from gearbench.envs.policies import register
 
-from .fleet_policies import FleetPolicy
+from .fleet_policies import FleetPolicy, unit_view
 
 EWMA = 0.3
 N_ACTIONS = 5
@@ -60,11 +60,8 @@ class UnitInputs:
         n = len(obs)
         if not hasattr(self, "_ew") or len(self._ew) != n:
             self.start(n)
-        u = obs[:, :m.n_units * m.unit_width].reshape(n, m.n_units, m.unit_width).astype(np.float64)
-        age = u[:, :, self.cols[0]]
-        new = (age < self._age) | (obs[:, -1:] == 0.0)
+        u, age, new, x = unit_view(m, obs, self._age)
         self._age = age
-        x = np.log(np.maximum(u[:, :, :nf], 1e-6))
         self._ew[new] = 0.0
         self._ew = (1 - EWMA) * self._ew + EWMA * x
         out = np.empty((n, m.n_units, n_inputs(m)))

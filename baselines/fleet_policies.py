@@ -82,6 +82,21 @@ class FleetPolicy(Policy):
         return self.act_batch(np.asarray(obs)[None], None if depth is None else np.asarray(depth)[None])[0]
 
 
+def unit_view(model, obs: np.ndarray, prev_age: np.ndarray):
+    """The per-gearbox blocks of a batch of fleet observations, for the learned policies' transforms.
+
+    Returns ``(u, age, new, x)``: ``u`` (envs, units, unit width) float64, ``age`` the hours since replacement,
+    ``new`` where a gearbox was replaced or the episode restarted since ``prev_age`` (its running averages
+    restart), ``x`` the log of the monitoring features (floored at 1e-6).
+    """
+    n = len(obs)
+    u = obs[:, :model.n_units * model.unit_width].reshape(n, model.n_units, model.unit_width).astype(np.float64)
+    age = u[:, :, model.field("hours_since_replacement")]
+    new = (age < prev_age) | (obs[:, -1:] == 0.0)
+    x = np.log(np.maximum(u[:, :, :len(model.features)], 1e-6))
+    return u, age, new, x
+
+
 class FleetRunToFailure(FleetPolicy):
     """Full load, never inspect or replace."""
 

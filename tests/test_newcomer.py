@@ -25,6 +25,7 @@ import pytest
 
 from gearbench.bench import runner
 from gearbench.bench.config import load_config
+from tests.test_faults_bench import TINY_RUN as FAULTS_TINY_RUN
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = (ROOT / "gearbench" / "configs" / "quick.toml").read_text()
@@ -146,35 +147,9 @@ def test_h_config_errors_are_one_line_with_the_key_value_range_and_did_you_mean(
     assert "did you mean 'early'?" in line
 
 
-TINY_RUN = """
-[benchmark]
-name = "nc"
-seeds = [0]
-results = "{folder}/res"
-datasets_root = "{folder}/ds"
-n_boot = 200
-
-[datasets.tiny]
-preset = "A"
-scenarios = ["uniform"]
-depths_mm = [0.0, 1.2]
-speeds_rpm = [2400.0]
-loads_nm = [60.0]
-snr_db = [20.0]
-draws = 2
-units = 4
-revolutions = 1
-fs = 40000.0
-points_per_mesh = 20
-n_slices = 4
-
-[[tasks]]
-name = "detect"
-dataset = "tiny"
-
-[[models]]
-name = "random"
-"""
+#: the tiny run of the benchmark fault tests, with its folders under ``{folder}`` and the chance detector
+TINY_RUN = FAULTS_TINY_RUN.format(name="nc", seeds="[0]", results="{folder}/res", root="{folder}/ds",
+                                  models='[[models]]\nname = "random"\n')
 
 
 def test_d_j_the_leaderboard_names_the_dataset_folder_and_its_conditions(tmp_path, capsys):

@@ -13,10 +13,11 @@ Per task on a pair of datasets (:func:`compare`), over the models that ran on bo
   leaderboard's seed), the *same* draw for both tracks (the units are paired), recomputes every
   model's main score on each track and τ_b between them; the interval is the 2.5–97.5 % percentile
   of τ_b over the resamples;
-* which detectors *survive the sensor chain*: a detector survives when its field AUROC interval
-  lies above 0.5 (distinguishable from chance through the chain); a depth estimator survives when
-  its field MAE interval lies below the field MAE of the ``mean`` predictor (which ignores the
-  signal); with the share of the ideal skill kept, (AUROC_field − 0.5) / (AUROC_ideal − 0.5) or
+* which detectors *survive the sensor chain*: a detector survives when its field AUROC lies above
+  0.5 (distinguishable from chance through the chain); a depth estimator survives when its field MAE
+  lies below the field MAE of the ``mean`` predictor (which ignores the signal); both by the task's
+  simultaneous max-T intervals over its models (family-wise 5 %, :func:`.verdicts.family_intervals`);
+  with the share of the ideal skill kept, (AUROC_field − 0.5) / (AUROC_ideal − 0.5) or
   (MAE_mean − MAE) field / ideal.
 """
 
@@ -148,26 +149,37 @@ def compare(records: list, specs: dict, *, n_boot: int | None = None) -> list:
             rf = np.stack([reps["field"][m][1] for m in models], axis=1)
             taus = np.array([kendall_tau(a, b) for a, b in zip(ri, rf, strict=True)])
             tc.tau = (kendall_tau(pi, pf), *metrics.interval(taus))
-            _survival(tc, models)
+            _survival(tc, models, rf)
             out.append(tc)
     return out
 
 
-def _survival(tc: TrackComparison, models: list) -> None:
+def _survival(tc: TrackComparison, models: list, field_reps: np.ndarray) -> None:
+    """Survivors by the task's simultaneous max-T intervals, family-wise 5 % over its models.
+
+    :func:`gearbench.bench.verdicts.family_intervals`: a detector whose field AUROC lies above 0.5, a depth
+    estimator whose field MAE lies below that of ``mean`` (the family of differences to it), all at once.
+    """
+    from .verdicts import family_intervals
+
     if tc.kind == "detect":
-        for m in models:
+        low, _ = family_intervals([tc.field[m][0] for m in models], field_reps)
+        for m, lo in zip(models, low, strict=True):
             ai, af = tc.ideal[m][0], tc.field[m][0]
-            if tc.field[m][1] > 0.5:
+            if lo > 0.5:
                 tc.survivors.append(m)
             tc.kept[m] = (af - 0.5) / (ai - 0.5) if ai > 0.5 else math.nan
         return
     if DEPTH_REFERENCE not in tc.field:
         return
     ref_f, ref_i = tc.field[DEPTH_REFERENCE][0], tc.ideal[DEPTH_REFERENCE][0]
-    for m in models:
-        if m == DEPTH_REFERENCE:
-            continue
-        if tc.field[m][2] < ref_f:
+    others = [m for m in models if m != DEPTH_REFERENCE]
+    j = models.index(DEPTH_REFERENCE)
+    cols = [models.index(m) for m in others]
+    diff_reps = field_reps[:, cols] - field_reps[:, [j]]
+    _, high = family_intervals([tc.field[m][0] - ref_f for m in others], diff_reps)
+    for m, hi in zip(others, high, strict=True):
+        if hi < 0:
             tc.survivors.append(m)
         gain_i = ref_i - tc.ideal[m][0]
         tc.kept[m] = (ref_f - tc.field[m][0]) / gain_i if gain_i > 0 else math.nan
@@ -203,8 +215,9 @@ def markdown(comps: list) -> str:
         return "No task ran on a paired ideal and field dataset: no track comparison.\n"
     out = ["Kendall τ_b between the models' main scores on the ideal and the field track (same tasks, protocol "
            "and units; unit-bootstrap 95 % interval, the same resample of units and repetitions on both tracks).  "
-           "A detector *survives* the sensor chain when its field AUROC interval lies above 0.5; a depth "
-           f"estimator when its field MAE interval lies below the field MAE of `{DEPTH_REFERENCE}`.  *kept*: the "
+           "A detector *survives* the sensor chain when its field AUROC lies above 0.5, a depth estimator when its "
+           f"field MAE lies below that of `{DEPTH_REFERENCE}`, by the task's simultaneous max-T intervals "
+           "(family-wise 5 % over its models; the per-model intervals shown are marginal).  *kept*: the "
            "share of its ideal skill over chance (or over `mean`) it keeps on the field track.\n",
            "| task | ideal / field dataset | models | units | repetitions | τ_b [95 % interval] | survivors |",
            "|---|---|---|---|---|---|---|"]

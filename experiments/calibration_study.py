@@ -22,10 +22,10 @@ deployed rates, over the calibration draw (a threshold set on validation units o
 the calibration error is inside the target.  Every simulation runs the real protocol
 (:class:`gearbench.bench.tasks.Task` 5-fold over units, validation = next fold) and the leaderboard's own
 interval code (:func:`gearbench.bench.refit.score_interval`, :func:`gearbench.bench.verdicts.claims`,
-the same calls :mod:`gearbench.bench.analysis` makes): AUROC and differences by the unit bootstrap
-(percentile with one repetition; with three, unit-bootstrap variance + between-repetition variance / 3,
-Student's t at the Satterthwaite df), deployed rates by the linearised variance over test and
-calibration units (:meth:`gearbench.bench.deployed.DeployedRate.influence`) on the logit scale.
+the same calls :mod:`gearbench.bench.analysis` makes): AUROC and differences by the studentized unit
+bootstrap on the unbiased U-statistic variance, with three repetitions the refit component in the pivot
+(:mod:`gearbench.bench.ustat`), deployed rates by the linearised variance over test and calibration units
+(:meth:`gearbench.bench.deployed.DeployedRate.influence`) on the logit scale.
 
 Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" rate ≤ 0.05):
 
@@ -163,7 +163,7 @@ def one_simulation(args) -> dict:
     s0, _mus0 = score_of(0.0, mu_for(0.0), 0.0)
     stat_0 = metrics.BetweenUnitAUROC(y, s0, fold, col, n_units, rep)
     d_truth = auc_truth - float(norm.cdf(mu_for(0.0) / math.sqrt(2)))
-    covered(lambda C, W=None: stat_a(C, W) - stat_0(C, W), d_truth, "paired difference")
+    covered(stat_a - stat_0, d_truth, "paired difference")
     # 3. deployed rates, calibration units' uncertainty included (intervals: DeployedRate.influence, refit component)
     cal = {}
     for r, (_, val) in enumerate(proto):
@@ -241,8 +241,13 @@ def markdown(table: dict, sims: int, n_boot: int, seconds: float) -> str:
              f"Coverage of the 95 % intervals (binomial SE at 0.95: {se:.3f}); acceptance: every interval type "
              "in [0.93, 0.97] except the old estimator, kept for comparison.\n",
              "| units | regime | " + " | ".join(types) + " |", "|---|---|" + "---|" * len(types)]
+    checked = [(cell[t]) for cell in table.values() for t in types if t in cell and not t.startswith("auroc_all")]
+    inside = sum(0.93 <= c <= 0.97 for c in checked)
+    consistent = sum(0.93 - 2 * se <= c <= 0.97 + 2 * se for c in checked)
     for (n, r), cell in sorted(table.items()):
         lines.append(f"| {n} | {r} | " + " | ".join("—" if t not in cell else f"{cell[t]:.3f}" for t in types) + " |")
+    lines.append(f"\nCells of the checked interval types inside [0.93, 0.97]: {inside} of {len(checked)}; within two "
+                 f"Monte Carlo SE of it ([{0.93 - 2 * se:.3f}, {0.97 + 2 * se:.3f}]): {consistent} of {len(checked)}.")
     lines += ["", "Estimands of the deployed rates (expected realised rate of a threshold set on the fold's "
               "validation units, on new gearboxes) and the healthy calibration recordings per fold: a 1 % "
               "target is attainable only as (k + 1)/(M + 1) in expectation with iid scores, k = ⌊0.01·M⌋.\n",

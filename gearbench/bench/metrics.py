@@ -341,6 +341,7 @@ class BetweenUnitAUROC:
         if col.size and (col.min() < 0 or col.max() >= n_units):
             raise ValueError(f"unit columns outside [0, {n_units})")
         _, ri = _reps(repetition, y.size)
+        self.n_units = n_units
         self.blocks = []  # per repetition: [(units, M, D)]
         for r in range(ri.max() + 1):
             blocks = _pair_blocks(y, s, fold, col, np.flatnonzero(ri == r), pooled)
@@ -365,6 +366,32 @@ class BetweenUnitAUROC:
         per = np.column_stack([self._one(C, b) for b in self.blocks])
         return _combine(per, W)
 
+    def pair_statistic(self):
+        """Its pair matrices over all units (:class:`gearbench.bench.ustat.PairStatistic`: unbiased variance)."""
+        from .ustat import PairStatistic
+
+        return PairStatistic.of(self)
+
+    def __sub__(self, other: BetweenUnitAUROC) -> AUROCDifference:
+        """The paired difference ``self − other`` (same test rows) as a statistic."""
+        return AUROCDifference(self, other)
+
+
+class AUROCDifference:
+    """Paired difference of two between-gearbox AUROCs on the same test rows: ``statistic(C, W=None)``."""
+
+    def __init__(self, a: BetweenUnitAUROC, b: BetweenUnitAUROC):
+        self.a, self.b = a, b
+        self.n_units = a.n_units
+
+    def __call__(self, C: np.ndarray, W=None) -> np.ndarray:
+        """Difference of each resample (rows of ``C``), repetitions weighted by ``W``."""
+        return self.a(C, W) - self.b(C, W)
+
+    def pair_statistic(self):
+        """Pair matrices of the difference (:meth:`gearbench.bench.ustat.PairStatistic.__sub__`)."""
+        return self.a.pair_statistic() - self.b.pair_statistic()
+
 
 class StratifiedAUROC(BetweenUnitAUROC):
     """The named variant ``auroc_all_pairs``: fold-stratified AUROC counting the pairs inside a gearbox too.
@@ -377,6 +404,8 @@ class StratifiedAUROC(BetweenUnitAUROC):
     """
 
     exclude_same_unit = False
+    pair_statistic = None  # counts pairs inside a gearbox: not a U-statistic over units
+    __sub__ = None
 
     def _one(self, C, blocks):
         num = den = 0.0

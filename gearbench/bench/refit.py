@@ -111,9 +111,11 @@ def score_interval(statistic, counts: np.ndarray, n_reps: int, alpha: float = 0.
     """``(point, low, high, rep_points (R,), unit_reps (resamples,))`` of one score of a task.
 
     ``counts``: the unit bootstrap's count matrix (:attr:`gearbench.bench.metrics.UnitBootstrap.counts`).
-    One repetition: the percentile interval of the unit bootstrap (``method`` a :func:`numpy.quantile`
-    method).  Several: :func:`t_interval` (unit + refit components, Satterthwaite df), the degrees of
-    freedom of the unit part ``units − 1``.
+    A between-gearbox AUROC or a paired difference of two (a statistic with ``pair_statistic``): the
+    studentized unit bootstrap on its unbiased U-statistic variance, with the refit component in the
+    pivot (:mod:`gearbench.bench.ustat`).  Otherwise, one repetition: the percentile interval of the
+    unit bootstrap (``method`` a :func:`numpy.quantile` method).  Several: :func:`t_interval` (unit +
+    refit components, Satterthwaite df), the degrees of freedom of the unit part ``units − 1``.
     """
     from .metrics import interval
 
@@ -131,7 +133,10 @@ def score_interval(statistic, counts: np.ndarray, n_reps: int, alpha: float = 0.
     rep_points = per_repetition(statistic, ones, n_reps)[0]
     unit_reps = per_repetition(statistic, counts, n_reps).mean(axis=1)
     point = float(rep_points.mean())
-    if n_reps == 1:
+    pairs = getattr(statistic, "pair_statistic", None)
+    if callable(pairs):  # a between-gearbox AUROC (or a difference): unbiased U-statistic variance, bootstrap-t
+        _, lo, hi, _, _, _ = pairs().interval(counts, alpha)
+    elif n_reps == 1:
         lo, hi = interval(unit_reps, alpha, method=method)
     else:
         lo, hi = t_interval(rep_points, unit_reps, max(counts.shape[1] - 1, 1), alpha)

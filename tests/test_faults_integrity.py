@@ -473,3 +473,40 @@ def test_every_claim_of_the_threat_model_names_a_test_that_exists():
             assert re.search(rf"^def {m.group(2)}\(", src, re.M), f"{current}::{m.group(2)} does not exist"
             named += 1
     assert named >= 30
+
+
+def test_cached_builds_once_rebuilds_a_corrupt_file_and_writes_nothing_on_failure(tmp_path, caplog):
+    """``cache.cached``: a valid file is returned unbuilt; a flipped byte is rebuilt; a failing build writes nothing."""
+    folder = tmp_path / "datasets" / "ds"
+    key = {"kind": "tsa", "dataset_digest": "d"}
+    calls = []
+
+    def build():
+        calls.append(1)
+        return np.arange(6.0)
+
+    a = cache.cached(folder, "tsa", key, ".npz", build)
+    b = cache.cached(folder, "tsa", key, ".npz", build)
+    assert len(calls) == 1
+    assert np.array_equal(a, b)
+    path = cache.cache_path(folder, "tsa", key, ".npz")
+    raw = bytearray(path.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    path.write_bytes(bytes(raw))
+    with caplog.at_level(logging.WARNING, logger="gearbench.bench.cache"):
+        assert np.array_equal(cache.cached(folder, "tsa", key, ".npz", build), np.arange(6.0))
+    assert len(calls) == 2
+    assert "rebuilding" in caplog.text
+    df = pd.DataFrame({"f": [1.0, 2.0]})
+    assert cache.cached(folder, "features", key, ".parquet", lambda: df).equals(df)
+    assert cache.cached(folder, "features", key, ".parquet", lambda: 1 / 0).equals(df)
+
+    def fail():
+        raise ValueError("refused")
+
+    other = {**key, "dataset_digest": "e"}
+    with pytest.raises(ValueError, match="refused"):
+        cache.cached(folder, "tsa", other, ".npz", fail)
+    assert not cache.cache_path(folder, "tsa", other, ".npz").exists()
+    with pytest.raises(ValueError, match="suffix"):
+        cache.cached(folder, "tsa", key, ".pkl", build)

@@ -155,4 +155,28 @@ def write_array(path, key: dict, a: np.ndarray, root=None) -> Path:
     return Path(path)
 
 
-__all__ = ["cache_key", "cache_path", "key_hash", "read_array", "read_table", "write_array", "write_table"]
+_IO = {".parquet": (read_table, write_table), ".npz": (read_array, write_array)}
+
+
+def cached(folder, stem: str, key: dict, suffix: str, build, root=None):
+    """The value cached at :func:`cache_path` ``(folder, stem, key, suffix)`` if valid for ``key``, else ``build()``.
+
+    ``suffix`` picks the container: ``".parquet"`` (a DataFrame: :func:`read_table` / :func:`write_table`)
+    or ``".npz"`` (an array: :func:`read_array` / :func:`write_array`).  A missing, stale or corrupt file
+    (warned by the reader) is rebuilt by calling ``build()`` (no arguments) and written atomically; an
+    exception from ``build`` writes nothing.
+    """
+    if suffix not in _IO:
+        raise ValueError(f"cache suffix = {suffix!r}: must be one of {sorted(_IO)}")
+    read, write = _IO[suffix]
+    path = cache_path(folder, stem, key, suffix)
+    got = read(path, key, root)
+    if got is not None:
+        return got
+    value = build()
+    write(path, key, value, root)
+    return value
+
+
+__all__ = ["cache_key", "cache_path", "cached", "key_hash", "read_array", "read_table", "write_array",
+           "write_table"]

@@ -192,6 +192,19 @@ def _refuse(ds, table, problems: dict) -> None:
     refuse_recordings(ds, named)
 
 
+def finish_table(ds, table, problems: dict):
+    """``table`` (rows of ``ds.meta``) with the set points ``op_speed_rpm``, ``op_load_nm`` appended.
+
+    Refuses (:func:`refuse_recordings`, naming each row and why: ``problems`` or its non-finite
+    columns) when any value is not finite.
+    """
+    table["op_speed_rpm"] = ds.meta["speed_rpm"].to_numpy()
+    table["op_load_nm"] = ds.meta["load_nm"].to_numpy()
+    if not np.all(np.isfinite(table.to_numpy())):
+        _refuse(ds, table, problems)
+    return table
+
+
 def table_key(ds) -> dict:
     """Cache key of the feature table of ``ds``."""
     return cache.cache_key(ds, "features", TABLE_PARAMS, FEATURES_VERSION)
@@ -206,17 +219,16 @@ def featurize(ds, *, progress: bool = True):
         from .field_features import field_featurize
 
         return field_featurize(ds, progress=progress)
+    return cache.cached(ds.folder, "features", table_key(ds), ".parquet", lambda: _build(ds, progress))
+
+
+def _build(ds, progress: bool):
     import pandas as pd
     from tqdm import tqdm
 
     from ..features import FeatureWarning, check_records
     from ..presets import get
 
-    key = table_key(ds)
-    path = cache.cache_path(ds.folder, "features", key, ".parquet")
-    table = cache.read_table(path, key)
-    if table is not None:
-        return table
     system = get(ds.spec.preset)
     n_teeth, cr = system.pinion.n_teeth, system.pair.contact_ratio
     parts, problems = [], {}
@@ -228,10 +240,4 @@ def featurize(ds, *, progress: bool = True):
             warnings.simplefilter("ignore", FeatureWarning)     # named in the refusal below
             part = feature_rows(x, g["start_angle"].to_numpy(), ds.spec.fs, speed / 60.0, n_teeth, cr)
         parts.append(part.set_axis(g.index))
-    table = pd.concat(parts).sort_index()
-    table["op_speed_rpm"] = ds.meta["speed_rpm"].to_numpy()
-    table["op_load_nm"] = ds.meta["load_nm"].to_numpy()
-    if not np.all(np.isfinite(table.to_numpy())):
-        _refuse(ds, table, problems)
-    cache.write_table(path, key, table)
-    return table
+    return finish_table(ds, pd.concat(parts).sort_index(), problems)

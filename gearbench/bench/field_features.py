@@ -134,18 +134,17 @@ def table_key(ds) -> dict:
 
 def field_featurize(ds, *, progress: bool = True):
     """Feature table of every recording of a field-tier dataset (cached; columns of the ideal table)."""
+    return cache.cached(ds.folder, "features_field", table_key(ds), ".parquet", lambda: _build_table(ds, progress))
+
+
+def _build_table(ds, progress: bool):
     import pandas as pd
     from tqdm import tqdm
 
     from ..presets import get
     from ..recordings.simulated import recordings_from_dataset
-    from .featurize import FEATURE_EXCLUDE, _refuse
+    from .featurize import FEATURE_EXCLUDE, finish_table
 
-    key = table_key(ds)
-    path = cache.cache_path(ds.folder, "features_field", key, ".parquet")
-    table = cache.read_table(path, key)
-    if table is not None:
-        return table
     revolutions = window_revolutions(ds.spec)
     n_teeth = get(ds.spec.preset).pinion.n_teeth
     parts, problems = [], {}
@@ -156,13 +155,7 @@ def field_featurize(ds, *, progress: bool = True):
         problems.update({int(g.index[i]): why for i, why in bad.items()})
         parts.append(part.set_axis(g.index))
     table = pd.concat(parts).sort_index()
-    table = table[[c for c in table.columns if not FEATURE_EXCLUDE.search(c)]]
-    table["op_speed_rpm"] = ds.meta["speed_rpm"].to_numpy()
-    table["op_load_nm"] = ds.meta["load_nm"].to_numpy()
-    if not np.all(np.isfinite(table.to_numpy())):
-        _refuse(ds, table, problems)
-    cache.write_table(path, key, table)
-    return table
+    return finish_table(ds, table[[c for c in table.columns if not FEATURE_EXCLUDE.search(c)]], problems)
 
 
 def field_residual(rec, revolutions: int, points_per_rev: int, n_teeth: int) -> np.ndarray:
@@ -187,18 +180,20 @@ def field_residual(rec, revolutions: int, points_per_rev: int, n_teeth: int) -> 
 def field_tsa_matrix(ds, points_per_rev: int) -> np.ndarray:
     """Synchronous residuals (float32, rows in ``ds.meta`` order) of a field-tier dataset, cached on disk."""
     from ..features import FEATURES_VERSION
-    from ..presets import get
-    from ..recordings.simulated import recordings_from_dataset
-    from .featurize import refuse_recordings
 
     revolutions = window_revolutions(ds.spec)
     key = cache.cache_key(ds, "tsa_residual_field", {"points_per_rev": points_per_rev, "interpolation": "cubic spline",
                                                       "speed": "tachometer", "window_revolutions": revolutions,
                                                       "removed": "mean and mesh harmonics"}, FEATURES_VERSION)
-    path = cache.cache_path(ds.folder, "tsa_residual_field", key, ".npz")
-    got = cache.read_array(path, key)
-    if got is not None:
-        return got
+    return cache.cached(ds.folder, "tsa_residual_field", key, ".npz",
+                        lambda: _build_tsa(ds, points_per_rev, revolutions))
+
+
+def _build_tsa(ds, points_per_rev: int, revolutions: int) -> np.ndarray:
+    from ..presets import get
+    from ..recordings.simulated import recordings_from_dataset
+    from .featurize import refuse_recordings
+
     n_teeth = get(ds.spec.preset).pinion.n_teeth
     out = np.empty((len(ds.meta), points_per_rev), dtype=np.float32)
     problems = {}
@@ -210,5 +205,4 @@ def field_tsa_matrix(ds, points_per_rev: int) -> np.ndarray:
                 problems[int(row)] = str(exc)
     if problems:
         refuse_recordings(ds, problems, "synchronous residuals")
-    cache.write_array(path, key, out)
     return out

@@ -65,10 +65,10 @@ def tsa_matrix(ds: Dataset, points_per_rev: int = 512) -> np.ndarray:
         return field_tsa_matrix(ds, points_per_rev)
     key = cache.cache_key(ds, "tsa_residual", {"points_per_rev": points_per_rev, "interpolation": "linear",
                                                "removed": "mean and mesh harmonics"}, FEATURES_VERSION)
-    path = cache.cache_path(ds.folder, "tsa_residual", key, ".npz")
-    got = cache.read_array(path, key)
-    if got is not None:
-        return got
+    return cache.cached(ds.folder, "tsa_residual", key, ".npz", lambda: _build(ds, points_per_rev))
+
+
+def _build(ds: Dataset, points_per_rev: int) -> np.ndarray:
     from ..features import check_records
     from ..presets import get
     from .featurize import refuse_recordings
@@ -85,5 +85,4 @@ def tsa_matrix(ds: Dataset, points_per_rev: int = 512) -> np.ndarray:
                                                 points_per_rev, n_teeth)
     if problems:
         refuse_recordings(ds, problems, "synchronous residuals")
-    cache.write_array(path, key, out)
     return out

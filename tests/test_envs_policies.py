@@ -17,26 +17,11 @@ from gearbench.envs import evaluation as E
 from gearbench.envs import policies as R
 from gearbench.envs import policy_report
 from gearbench.envs.gear_inspection import INSPECT, KEEP, REPLACE, GearInspectionEnv
+from tests._tiny_env import MEAS, env_fixtures, tiny_config
 
-MEAS = {"revolutions": 3.0, "points_per_mesh": 20, "n_slices": 5}
 #: one operating point at 40 N m; flaws of 150 µm are arrested at 40 N m and grow under the 120 N m peaks
-TINY = {"speeds_rpm": (2400.0,), "loads": (40.0,), "n_depths": 5, "n_draws": 16, "progress": False, "horizon": 200,
-        "measurement": MEAS, "growth": {"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6}}
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return str(tmp_path_factory.mktemp("c"))
-
-
-@pytest.fixture(scope="module")
-def env(cache):
-    return GearInspectionEnv(cache_dir=cache, **TINY)
-
-
-@pytest.fixture(scope="module")
-def env_other_bank(cache):
-    return GearInspectionEnv(cache_dir=cache, bank_seed=1, **TINY)
+TINY = tiny_config(speeds_rpm=(2400.0,), loads=(40.0,), horizon=200)
+cache, env, env_other_bank = env_fixtures(TINY)
 
 
 def test_run_to_failure_fails_and_replacement_prevents(env):

@@ -10,28 +10,12 @@ from baselines import belief as B
 from baselines import policies as P
 from gearbench.envs import evaluation as E
 from gearbench.envs import streams
-from gearbench.envs.gear_inspection import INSPECT, KEEP, REPLACE, GearInspectionEnv
+from gearbench.envs.gear_inspection import INSPECT, KEEP, REPLACE
+from tests._tiny_env import env_fixtures, tiny_config
 
-MEAS = {"revolutions": 3.0, "points_per_mesh": 20, "n_slices": 5}
 #: 2 speeds × 2 loads, frequent operating changes, a short initiation: every branch of the step is taken
-TINY = {"speeds_rpm": (2400.0, 3000.0), "loads": (30.0, 40.0), "n_depths": 5, "n_draws": 16, "progress": False,
-        "horizon": 150, "op_change_prob": 0.2, "measurement": MEAS,
-        "growth": {"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6}}
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return str(tmp_path_factory.mktemp("c"))
-
-
-@pytest.fixture(scope="module")
-def env(cache):
-    return GearInspectionEnv(cache_dir=cache, **TINY)
-
-
-@pytest.fixture(scope="module")
-def tuning_env(cache):
-    return GearInspectionEnv(cache_dir=cache, bank_seed=1, **TINY)
+TINY = tiny_config(speeds_rpm=(2400.0, 3000.0), loads=(30.0, 40.0), horizon=150, op_change_prob=0.2)
+cache, env, tuning_env = env_fixtures(TINY, other="tuning_env")
 
 
 POLICIES = [P.RunToFailure(), P.PeriodicReplacement(15.0), P.PeriodicInspection(4.0, 0.4e-3),

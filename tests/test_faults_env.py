@@ -24,10 +24,9 @@ import pytest
 from gearbench.cli import main
 from gearbench.envs import measurement, model_files
 from gearbench.envs.gear_inspection import GearInspectionEnv
+from tests._tiny_env import MEAS, tiny_config
 
-MEAS = {"revolutions": 3.0, "points_per_mesh": 20, "n_slices": 5}
-TINY = {"speeds_rpm": (2400.0,), "loads": (40.0,), "n_depths": 5, "n_draws": 16, "progress": False, "horizon": 30,
-        "measurement": MEAS, "growth": {"initiation_scale_hours": 20.0, "initial_depth_median": 150e-6}}
+TINY = tiny_config(speeds_rpm=(2400.0,), loads=(40.0,), horizon=30)
 REPO = Path(__file__).resolve().parents[1]
 
 

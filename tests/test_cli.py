@@ -17,7 +17,7 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
+import threading
 import tomllib
 from pathlib import Path
 
@@ -289,21 +289,47 @@ def test_missing_parents_of_an_output_are_created(tmp_path, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def _read_until(stream, pattern: str, timeout: float) -> list[str]:
+    """Lines of ``stream`` up to the first matching ``pattern`` (regex); fails after ``timeout`` s or at its end.
+
+    Read in a thread, so the deadline holds while a line is awaited; the stream is left for the caller after it.
+    """
+    lines, found = [], threading.Event()
+
+    def read():
+        for line in stream:
+            lines.append(line)
+            if re.search(pattern, line):
+                found.set()
+                return
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout)
+    assert found.is_set(), f"no line matching {pattern!r} in {timeout} s; got:\n{''.join(lines)}"
+    return lines
+
+
 def test_ctrl_c_stops_with_a_short_message_and_130(tmp_path):
+    """SIGINT once the study is simulating (its first debug line "simulated N cases", after every import,
+    seconds before the end): exit 130, one line, nothing half-written."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    p = subprocess.Popen([sys.executable, "-m", "gearbench", "reproduce", "paper2", "--out", str(tmp_path)],
+    p = subprocess.Popen([sys.executable, "-m", "gearbench", "-vv", "reproduce", "paper2", "--out", str(tmp_path)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
     try:
-        first = p.stdout.readline()                  # printed once the study has started
-        assert first.startswith("reproduce paper2:"), first + p.stderr.read()
-        time.sleep(1.0)
+        _read_until(p.stderr, r"DEBUG gearbench\.dynamics\.simulate: simulated \d+ cases", timeout=300)
+        assert p.poll() is None, "the study ended before it could be interrupted"
         p.send_signal(signal.SIGINT)
-        _, err = p.communicate(timeout=60)
+        out, err = p.communicate(timeout=120)
     finally:
         if p.poll() is None:
             p.kill()
+            p.communicate()
     assert p.returncode == 130, err
-    assert error_line(err) == "gearbench reproduce: interrupted"
+    assert out.startswith("reproduce paper2:"), out       # started, never finished
+    assert "files in" not in out, out
+    assert error_line("\n".join(x for x in err.splitlines() if not x.startswith("DEBUG "))) == \
+        "gearbench reproduce: interrupted"
     assert not [f for f in tmp_path.rglob("*") if ".tmp" in f.name]          # nothing half-written left
 
 

@@ -26,6 +26,7 @@ import pytest
 
 from gearbench.cli import COMMANDS, main
 from gearbench.stiffness import FINE_GRID
+from tests.test_faults_bench import TINY_RUN as FAULTS_TINY_RUN
 
 ROOT = Path(__file__).resolve().parents[1]
 #: third-party packages that take tenths of seconds to import: `gearbench --help` loads none
@@ -374,37 +375,10 @@ def test_reproduce_writes_tables_figures_and_summary(tmp_path, capsys):
     assert f"kurtosis {float(rows[-1]['m1_kurtosis']):.1f} vs {float(rows[-1]['m3_kurtosis']):.1f}" in md
 
 
-TINY_RUN = """
-[benchmark]
-name = "tiny"
-seeds = [0]
-results = "{results}"
-datasets_root = "{root}"
-n_boot = 100
-
-[datasets.tiny]
-preset = "A"
-scenarios = ["uniform"]
-depths_mm = [0.0, 1.2]
-speeds_rpm = [2400.0]
-loads_nm = [60.0]
-snr_db = [20.0]
-draws = 2
-units = 4
-revolutions = 2
-fs = 40000.0
-points_per_mesh = 20
-n_slices = 4
-
-[[tasks]]
-name = "detect"
-dataset = "tiny"
-
-[[models]]
-name = "random"
-[[models]]
-name = "threshold:residual_kurtosis"
-"""
+#: the tiny run of the benchmark fault tests: the chance detector and a threshold on the residual kurtosis
+TINY_RUN = FAULTS_TINY_RUN.format(name="tiny", seeds="[0]", results="{results}", root="{root}",
+                                  models='[[models]]\nname = "random"\n'
+                                         '[[models]]\nname = "threshold:residual_kurtosis"\n')
 
 
 def test_run_and_leaderboard(tmp_path, capsys):

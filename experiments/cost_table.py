@@ -141,12 +141,9 @@ def main(argv=None) -> int:
     ap.add_argument("--config", default=None, help="project only the (model, task) pairs this config declares")
     ap.add_argument("--build-cpu", type=float, default=None, help="build CPU s of the measured run (default: manifest)")
     args = ap.parse_args(argv)
-    if args.results is None or args.datasets_root is None:
-        from gearbench.bench.config import builtin_folders
+    from gearbench.bench.config import builtin_folders
 
-        results, datasets = builtin_folders("leaderboard")
-        args.results = results if args.results is None else args.results
-        args.datasets_root = datasets if args.datasets_root is None else args.datasets_root
+    args.results, args.datasets_root = builtin_folders("leaderboard", args.results, args.datasets_root)
     try:
         records, manifest = load_results(args.results)
     except ValueError:          # a run still going (or stopped): no manifest yet, read the records written so far

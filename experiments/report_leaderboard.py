@@ -379,12 +379,9 @@ def main(argv=None) -> int:
     ap.add_argument("--datasets-root", default=None, help="where the run's datasets were built (None: as --results)")
     ap.add_argument("--out", default="docs/leaderboard", help="output folder")
     args = ap.parse_args(argv)
-    if args.results is None or args.datasets_root is None:
-        from gearbench.bench.config import builtin_folders
+    from gearbench.bench.config import builtin_folders
 
-        results, datasets = builtin_folders("leaderboard")
-        args.results = results if args.results is None else args.results
-        args.datasets_root = datasets if args.datasets_root is None else args.datasets_root
+    args.results, args.datasets_root = builtin_folders("leaderboard", args.results, args.datasets_root)
     records, manifest = load_results(args.results)
     board = leaderboard.analyse(records, n_boot=manifest.get("n_boot", N_BOOT), notes=manifest["notes"])
     out = Path(args.out)

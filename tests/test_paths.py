@@ -66,6 +66,19 @@ def test_a_builtin_config_writes_under_the_cache_folder(tmp_path, monkeypatch):
     assert cfg.datasets_dir == tmp_path / "c" / "datasets"
 
 
+def test_builtin_folders_fill_in_only_what_is_missing(tmp_path, monkeypatch):
+    """The experiment scripts' --results / --datasets-root defaults: each given folder is kept, a missing one is
+    the built-in config's, and the config is not read when both are given."""
+    from gearbench.bench import config
+
+    monkeypatch.setenv(paths.CACHE_ENV, str(tmp_path / "c"))
+    assert config.builtin_folders("quick") == (tmp_path / "c" / "results" / "quick", tmp_path / "c" / "datasets")
+    assert config.builtin_folders("quick", "r") == ("r", tmp_path / "c" / "datasets")
+    assert config.builtin_folders("quick", None, "d") == (tmp_path / "c" / "results" / "quick", "d")
+    monkeypatch.setattr(config, "load_config", lambda name: pytest.fail("read the config"))
+    assert config.builtin_folders("no-such-config", "r", "d") == ("r", "d")
+
+
 def test_a_user_configs_relative_folders_are_relative_to_its_file(tmp_path, monkeypatch):
     """Wherever the command runs, ``results`` of ``sub/c.toml`` is under ``sub``; without ``datasets_root`` the
     datasets go to the cache folder."""

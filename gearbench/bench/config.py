@@ -250,11 +250,17 @@ def _folder_name(display: str) -> str:
     return display.replace(":", "_")
 
 
+def builtin_folders(name: str, results=None, datasets=None) -> tuple:
+    """(results folder, datasets folder): each as given, else that of the built-in config ``name``.
 
-def builtin_folders(name: str) -> tuple[Path, Path]:
-    """(results folder, datasets folder) of the built-in config ``name`` (under the cache folder)."""
-    cfg = load_config(name)
-    return cfg.results_dir, cfg.datasets_dir
+    The built-in config's folders lie under the cache folder; it is read only when one is missing (None).
+    """
+    if results is None or datasets is None:
+        cfg = load_config(name)
+        results = cfg.results_dir if results is None else results
+        datasets = cfg.datasets_dir if datasets is None else datasets
+    return results, datasets
+
 
 def load_config(path, *, allow_import: bool = False) -> BenchmarkConfig:
     """Read and validate a benchmark config (a TOML file, or the name of a built-in config); errors name the key.

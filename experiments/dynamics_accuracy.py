@@ -17,6 +17,7 @@ import sys
 import time
 
 import numpy as np
+from perf._common import emit
 
 import gearbench as gb
 from gearbench.crack import paper2_cases
@@ -49,13 +50,7 @@ def main(argv=None) -> int:
             lines.append(f"{model:8s} {name:8s} {rec.provenance['substeps']:8d} {err:14.2e} "
                          f"{rec.provenance['error_estimate']:20.2e} {t_or:9.1f}")
     lines.append(f"largest error {worst:.2e} (acceptance: < 1e-3): {'PASS' if worst < 1e-3 else 'FAIL'}")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        from gearbench._io import write_text
-
-        write_text(args.out, text)
-        print(f"wrote {args.out}")
+    emit(lines, args.out)
     return 0 if worst < 1e-3 else 1
 
 

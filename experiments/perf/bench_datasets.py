@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 import tempfile
 import time
+
+from _common import emit, run_json, trees
 
 PATHS = (("1 process, numba threads", {"workers": 1}), ("2 worker processes", {"workers": 2}),
          ("Dask LocalCluster (2 workers)", None))
@@ -81,18 +81,11 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(measure(sizes)))
         return 0
-    ours = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-    sys.path.insert(0, ours)
-    trees = {"ours": ours}
-    if args.reference:
-        trees["reference"] = os.path.abspath(args.reference)
+    tree = trees(args.reference)
     best: dict = {}
     for _ in range(args.rounds):
-        for name, path in trees.items():
-            env = {**os.environ, "PYTHONPATH": path}
-            run = subprocess.run([sys.executable, os.path.abspath(__file__), "--json", "--units", args.units],
-                                 env=env, check=True, capture_output=True, text=True)
-            got = json.loads(run.stdout.strip().splitlines()[-1])
+        for name, path in tree.items():
+            got = run_json(__file__, path, "--units", args.units)
             if name not in best:
                 best[name] = got
                 continue
@@ -131,13 +124,7 @@ def main(argv=None) -> int:
     if worst:
         lines.append("marginal throughput ratio ours/reference: " + ", ".join(f"{k} {v:.2f}x" for k, v in worst.items())
                      + " (acceptance >= 2.5x)")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        from gearbench._io import write_text
-
-        write_text(args.out, text)
-        print(f"wrote {args.out}")
+    emit(lines, args.out)
     return 0 if best["ours"]["identical"] else 1
 
 

@@ -36,6 +36,7 @@ import time
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
 
 import numpy as np
+from _common import emit, run_json, trees
 
 SCENARIOS = ("uniform", "parabolic_depth", "depth_and_length")
 FRESH = ("import time; t0 = time.perf_counter(); import gearbench as gb; "
@@ -176,20 +177,14 @@ def main(argv=None) -> int:
         return 0
     import numba
 
-    ours_path = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-    sys.path.insert(0, ours_path)
-    trees = {"ours": ours_path}
-    if args.reference:
-        trees["reference"] = os.path.abspath(args.reference)
-    res = dict.fromkeys(trees)
-    fr = {k: float("inf") for k in trees}
+    tree = trees(args.reference)
+    ours_path = tree["ours"]
+    res = dict.fromkeys(tree)
+    fr = {k: float("inf") for k in tree}
     numba_only = float("inf")
     for _round in range(2):                 # alternate the trees, keep the best of each
-        for name, path in trees.items():
-            env = {**os.environ, "PYTHONPATH": path}
-            out = subprocess.run([sys.executable, os.path.abspath(__file__), "--json", "--repeats",
-                                  str(args.repeats)], env=env, check=True, capture_output=True, text=True)
-            got = json.loads(out.stdout.strip().splitlines()[-1])
+        for name, path in tree.items():
+            got = run_json(__file__, path, "--repeats", str(args.repeats))
             if res[name] is None:
                 res[name] = got
             else:
@@ -229,13 +224,7 @@ def main(argv=None) -> int:
                  f"kernel): {numba_only:.2f} s")
     if "reference" in fr:
         lines.append(f"reference: {fr['reference']:.2f} s")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        from gearbench._io import write_text
-
-        write_text(args.out, text)
-        print(f"wrote {args.out}")
+    emit(lines, args.out)
     return 0
 
 

@@ -21,6 +21,8 @@ import argparse
 import tempfile
 import time
 
+from _common import emit
+
 
 def spec_of(tier: str, units: int):
     from gearbench import datasets as D
@@ -59,13 +61,7 @@ def main(argv=None) -> int:
         lines.append(f"{tier:6s} {rate[tier]:8.1f} rec/s ({best[tier]:7.2f} s)")
     lines.append("")
     lines.append(f"field / ideal throughput: {rate['field'] / rate['ideal']:.2f} (acceptance >= 0.50)")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        from gearbench._io import write_text
-
-        write_text(args.out, text)
-        print(f"wrote {args.out}")
+    emit(lines, args.out)
     return 0
 
 

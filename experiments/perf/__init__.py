@@ -1,0 +1,1 @@
+"""Performance benchmarks (scripts); ``_common`` holds what they share."""

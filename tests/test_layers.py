@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: unit (first component below gearbench; "" = the package's __init__) -> layer, lowest first
 LAYERS = {
     "_validate": 0, "_settings": 0, "_io": 0, "_jit": 0, "plotting": 0, "paths": 0, "_untrusted": 0, "_secret": 0,
+    "_lazy": 0,
     "geometry": 1, "signals": 1,
     "presets": 2, "crack": 2,
     "stiffness": 3, "fem": 3,

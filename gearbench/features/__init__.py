@@ -34,7 +34,7 @@ naming them (:func:`check_records` lists them).
 
 from __future__ import annotations
 
-import importlib
+from .._lazy import lazy_names
 
 # public name -> submodule; imported on first use (PEP 562), so that ``gearbench.features.cli``
 # (and ``gearbench --help``) does not import scikit-learn
@@ -69,16 +69,7 @@ _REGISTRY_NAMES = {
 }
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
 
 
 def names() -> list[str]:

@@ -14,23 +14,14 @@ Names are imported on first use (PEP 562), so the command line loads no numerica
 
 from __future__ import annotations
 
-import importlib
+from .._lazy import lazy_names
 
 _LAZY = {"Channel": ".recording", "GearTrain": ".recording", "Recording": ".recording", "Stage": ".recording",
          "channel_quality": ".recording", "load_recording_set": ".recording_set", "read_signals": ".loaders",
          "recordings_from_dataset": ".simulated", "recording_from_record": ".simulated"}
 
 
-def __getattr__(name):
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY)
 
 
 __all__ = sorted(_LAZY)

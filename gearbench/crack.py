@@ -155,6 +155,24 @@ class Crack:
         return "Crack(" + ", ".join(parts) + ")"
 
 
+def as_cases(cracks, name: str = "cracks") -> list:
+    """The cases of a ``cracks`` argument as a list: a :class:`Crack` or None (healthy), or a non-empty sequence.
+
+    ``name``: the argument's name in the ``TypeError`` / ``ValueError`` messages.
+    """
+    if cracks is None or isinstance(cracks, Crack):
+        return [cracks]
+    if isinstance(cracks, (str, bytes)) or not hasattr(cracks, "__iter__"):
+        raise TypeError(f"{name} must be a Crack, None or a sequence of them, got {type(cracks).__name__} {cracks!r}")
+    cases = list(cracks)
+    for i, c in enumerate(cases):
+        if c is not None and not isinstance(c, Crack):
+            raise TypeError(f"{name}[{i}] must be a Crack or None, got {type(c).__name__} {c!r}")
+    if not cases:
+        raise ValueError(f"{name} = [] : give at least one case (None for healthy)")
+    return cases
+
+
 def _depth_and_length_q2(q0_mm: float, face_width_mm: float, length_per_depth: float = LENGTH_PER_DEPTH) -> float:
     """q2 (mm) of the depth_and_length scenario at depth q0 once Wc = W (interpolated, see doc)."""
     threshold = face_width_mm / length_per_depth

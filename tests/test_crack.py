@@ -105,3 +105,25 @@ def test_parabolic_length_progress_does_not_depend_on_the_grid():
     assert C.along("parabolic_length", 0.9e-3).depth == C.PARABOLIC_LENGTH_DEPTH
     with pytest.raises(ValueError, match="depth"):
         C.along("parabolic_length", 2.0e-3)
+
+
+def test_as_cases_takes_one_case_or_a_sequence_and_names_the_argument():
+    """``simulate`` (argument ``cracks``) and ``mesh_stiffness`` (``crack``) share one case-list check."""
+    from gearbench import mesh_stiffness, presets, simulate
+    from gearbench.crack import Crack, as_cases
+
+    c = Crack(depth=1e-3)
+    assert as_cases(None) == [None]
+    assert as_cases(c) == [c]
+    assert as_cases((None, c)) == [None, c]
+    with pytest.raises(TypeError, match=r"^cracks must be a Crack, None or a sequence of them, got str 'x'$"):
+        as_cases("x")
+    with pytest.raises(TypeError, match=r"^crack\[1\] must be a Crack or None, got float 1\.0$"):
+        as_cases([None, 1.0], "crack")
+    with pytest.raises(ValueError, match=r"^cracks = \[\] : give at least one case"):
+        as_cases([])
+    system = presets.get("A")
+    with pytest.raises(TypeError, match=r"^cracks\[0\] must be a Crack"):
+        simulate(system, [0.5])
+    with pytest.raises(ValueError, match=r"^crack = \[\] : give at least one case"):
+        mesh_stiffness(system, [])

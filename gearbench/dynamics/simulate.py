@@ -53,7 +53,7 @@ import numpy as np
 
 from .. import _settings as T
 from .. import _validate as v
-from ..crack import Crack
+from ..crack import as_cases
 from ..presets import GearSystem
 from ..stiffness import MeshGrid, MeshStiffness, mesh_stiffness
 from . import _codegen, _generated, _kernels
@@ -182,21 +182,6 @@ def _settings(settings) -> SimulationSettings:
     return settings
 
 
-def _as_cases(cracks):
-    if cracks is None or isinstance(cracks, Crack):
-        return [cracks]
-    if isinstance(cracks, (str, bytes)) or not hasattr(cracks, "__iter__"):
-        raise TypeError(f"cracks must be a Crack, None or a sequence of them, got {type(cracks).__name__} "
-                        f"{cracks!r}")
-    cases = list(cracks)
-    for i, c in enumerate(cases):
-        if c is not None and not isinstance(c, Crack):
-            raise TypeError(f"cracks[{i}] must be a Crack or None, got {type(c).__name__} {c!r}")
-    if not cases:
-        raise ValueError("cracks = [] : give at least one case (None for healthy)")
-    return cases
-
-
 def static_state(model: Model, km: float, f=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Static equilibrium q (m, rad) at mesh stiffness ``km`` with friction weights ``f``.
 
@@ -231,7 +216,7 @@ def prepare(system: GearSystem, cracks=None, settings: SimulationSettings | None
         raise TypeError(f"system must be a GearSystem, got {type(system).__name__} {system!r}")
     st = _settings(settings)
     model, revolutions, fs, drop = st.model, st.revolutions, st.fs, st.drop_revolutions
-    cases = _as_cases(cracks)
+    cases = as_cases(cracks)
     fp = system.speed_p / (2 * math.pi)
     if system.mesh_frequency >= fs / 2:
         raise ValueError(f"speed_p = {system.speed_p!r} rad/s gives the mesh frequency "
@@ -486,7 +471,7 @@ def simulate(system: GearSystem, cracks=None, settings: SimulationSettings | Non
     seed = v.integer("seed", seed, lo=0)
     if not isinstance(dofs, bool):
         raise TypeError(f"dofs must be True or False, got {type(dofs).__name__} {dofs!r}")
-    cases = _as_cases(cracks)
+    cases = as_cases(cracks)
     prob = prepare(system, cases, st, stiffness=stiffness, max_bytes=max_bytes)
     mdl = prob.model
     store = list(mdl.dofs) if dofs else ["yp"]

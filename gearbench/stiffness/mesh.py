@@ -32,7 +32,7 @@ import numpy as np
 
 from .. import _settings as T
 from .. import _validate as v
-from ..crack import Crack
+from ..crack import as_cases
 from ..presets import GearSystem
 from . import spline
 from .fillet import fillet_compliance, hertz_compliance
@@ -291,20 +291,6 @@ class MeshStiffness:
         return self.grid.evaluate(self.grid.coefficients(self.km[case]), angle)
 
 
-def _as_cases(crack):
-    if crack is None or isinstance(crack, Crack):
-        return [crack]
-    if isinstance(crack, (str, bytes)) or not hasattr(crack, "__iter__"):
-        raise TypeError(f"crack must be a Crack, None or a sequence of them, got {type(crack).__name__} {crack!r}")
-    cases = list(crack)
-    for i, c in enumerate(cases):
-        if c is not None and not isinstance(c, Crack):
-            raise TypeError(f"crack[{i}] must be a Crack or None, got {type(c).__name__} {c!r}")
-    if not cases:
-        raise ValueError("crack = [] : give at least one case (None for healthy)")
-    return cases
-
-
 def stiffness_settings(settings=None, **changes) -> StiffnessSettings:
     """``settings`` as a :class:`StiffnessSettings` with the non-None ``changes`` applied (validated).
 
@@ -349,7 +335,7 @@ def mesh_stiffness(system: GearSystem, crack=None, settings: StiffnessSettings |
         raise TypeError(f"system must be a GearSystem, got {type(system).__name__} {system!r}")
     st = stiffness_settings(settings, method=method, points_per_mesh=points_per_mesh, n_slices=n_slices)
     method, points_per_mesh, n_slices = st.method, st.points_per_mesh, st.n_slices
-    cases = _as_cases(crack)
+    cases = as_cases(crack, "crack")
     pair = system.pair
     if driver is not None:
         v.choice("driver", driver, {"pinion", "gear"})

@@ -128,11 +128,11 @@ def projection(rows: dict, tm: dict, project: tuple, pairs: dict, n_seeds: int, 
 
 
 def main(argv=None) -> int:
+    from perf._common import add_run_folders, run_folders
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--results", default=None, help="results folder of a run (with its manifest; None: that of "
-                    "`gearbench run leaderboard`, under the cache folder)")
-    ap.add_argument("--datasets-root", default=None, help="where the run's datasets were built (None: as --results)")
+    add_run_folders(ap)
     ap.add_argument("--out", default="docs/leaderboard/cost.md", help="markdown file to write")
     ap.add_argument("--project-units", type=float, default=None, help="project to this many times the units")
     ap.add_argument("--project-seeds", type=int, default=3, help="repetitions of the projection")
@@ -141,9 +141,7 @@ def main(argv=None) -> int:
     ap.add_argument("--config", default=None, help="project only the (model, task) pairs this config declares")
     ap.add_argument("--build-cpu", type=float, default=None, help="build CPU s of the measured run (default: manifest)")
     args = ap.parse_args(argv)
-    from gearbench.bench.config import builtin_folders
-
-    args.results, args.datasets_root = builtin_folders("leaderboard", args.results, args.datasets_root)
+    run_folders(args)
     try:
         records, manifest = load_results(args.results)
     except ValueError:          # a run still going (or stopped): no manifest yet, read the records written so far

@@ -372,16 +372,14 @@ def headline_markdown(board, comps) -> str:
 
 
 def main(argv=None) -> int:
+    from perf._common import add_run_folders, run_folders
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--results", default=None, help="results folder of a run (with its manifest; None: that of "
-                    "`gearbench run leaderboard`, under the cache folder)")
-    ap.add_argument("--datasets-root", default=None, help="where the run's datasets were built (None: as --results)")
+    add_run_folders(ap)
     ap.add_argument("--out", default="docs/leaderboard", help="output folder")
     args = ap.parse_args(argv)
-    from gearbench.bench.config import builtin_folders
-
-    args.results, args.datasets_root = builtin_folders("leaderboard", args.results, args.datasets_root)
+    run_folders(args)
     records, manifest = load_results(args.results)
     board = leaderboard.analyse(records, n_boot=manifest.get("n_boot", N_BOOT), notes=manifest["notes"])
     out = Path(args.out)

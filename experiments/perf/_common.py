@@ -1,8 +1,9 @@
-"""Helpers of the benchmark and accuracy scripts: the source trees compared in one run, their JSON
-measurements in subprocesses, and the printed (and optionally written) report.
+"""Helpers of the experiment scripts: the source trees compared in one run, their JSON measurements in
+subprocesses, the printed (and optionally written) report, and the run folders of a script reading a
+benchmark run.
 
 The scripts of this folder import it as ``_common`` (their folder is ``sys.path[0]``); those of
-``experiments/`` as ``perf._common``.
+``experiments/`` as ``perf._common`` (inside ``main`` where a test loads the script from its file).
 """
 
 from __future__ import annotations
@@ -44,3 +45,17 @@ def emit(lines: list[str], out: str | None = None) -> str:
         write_text(out, text)
         print(f"wrote {out}")
     return text
+
+
+def add_run_folders(ap) -> None:
+    """Add ``--results`` and ``--datasets-root`` (None: those of the built-in ``leaderboard`` config) to ``ap``."""
+    ap.add_argument("--results", default=None, help="results folder of a run (with its manifest; None: that of "
+                    "`gearbench run leaderboard`, under the cache folder)")
+    ap.add_argument("--datasets-root", default=None, help="where the run's datasets were built (None: as --results)")
+
+
+def run_folders(args) -> None:
+    """Set ``args.results`` / ``args.datasets_root`` left None to the built-in ``leaderboard`` config's folders."""
+    from gearbench.bench.config import builtin_folders
+
+    args.results, args.datasets_root = builtin_folders("leaderboard", args.results, args.datasets_root)

@@ -17,7 +17,7 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
+import threading
 import tomllib
 from pathlib import Path
 
@@ -26,6 +26,7 @@ import pytest
 
 from gearbench.cli import COMMANDS, main
 from gearbench.stiffness import FINE_GRID
+from tests.test_faults_bench import TINY_RUN as FAULTS_TINY_RUN
 
 ROOT = Path(__file__).resolve().parents[1]
 #: third-party packages that take tenths of seconds to import: `gearbench --help` loads none
@@ -289,21 +290,47 @@ def test_missing_parents_of_an_output_are_created(tmp_path, capsys):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def _read_until(stream, pattern: str, timeout: float) -> list[str]:
+    """Lines of ``stream`` up to the first matching ``pattern`` (regex); fails after ``timeout`` s or at its end.
+
+    Read in a thread, so the deadline holds while a line is awaited; the stream is left for the caller after it.
+    """
+    lines, found = [], threading.Event()
+
+    def read():
+        for line in stream:
+            lines.append(line)
+            if re.search(pattern, line):
+                found.set()
+                return
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout)
+    assert found.is_set(), f"no line matching {pattern!r} in {timeout} s; got:\n{''.join(lines)}"
+    return lines
+
+
 def test_ctrl_c_stops_with_a_short_message_and_130(tmp_path):
+    """SIGINT once the study is simulating (its first debug line "simulated N cases", after every import,
+    seconds before the end): exit 130, one line, nothing half-written."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    p = subprocess.Popen([sys.executable, "-m", "gearbench", "reproduce", "paper2", "--out", str(tmp_path)],
+    p = subprocess.Popen([sys.executable, "-m", "gearbench", "-vv", "reproduce", "paper2", "--out", str(tmp_path)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
     try:
-        first = p.stdout.readline()                  # printed once the study has started
-        assert first.startswith("reproduce paper2:"), first + p.stderr.read()
-        time.sleep(1.0)
+        _read_until(p.stderr, r"DEBUG gearbench\.dynamics\.simulate: simulated \d+ cases", timeout=300)
+        assert p.poll() is None, "the study ended before it could be interrupted"
         p.send_signal(signal.SIGINT)
-        _, err = p.communicate(timeout=60)
+        out, err = p.communicate(timeout=120)
     finally:
         if p.poll() is None:
             p.kill()
+            p.communicate()
     assert p.returncode == 130, err
-    assert error_line(err) == "gearbench reproduce: interrupted"
+    assert out.startswith("reproduce paper2:"), out       # started, never finished
+    assert "files in" not in out, out
+    assert error_line("\n".join(x for x in err.splitlines() if not x.startswith("DEBUG "))) == \
+        "gearbench reproduce: interrupted"
     assert not [f for f in tmp_path.rglob("*") if ".tmp" in f.name]          # nothing half-written left
 
 
@@ -348,37 +375,10 @@ def test_reproduce_writes_tables_figures_and_summary(tmp_path, capsys):
     assert f"kurtosis {float(rows[-1]['m1_kurtosis']):.1f} vs {float(rows[-1]['m3_kurtosis']):.1f}" in md
 
 
-TINY_RUN = """
-[benchmark]
-name = "tiny"
-seeds = [0]
-results = "{results}"
-datasets_root = "{root}"
-n_boot = 100
-
-[datasets.tiny]
-preset = "A"
-scenarios = ["uniform"]
-depths_mm = [0.0, 1.2]
-speeds_rpm = [2400.0]
-loads_nm = [60.0]
-snr_db = [20.0]
-draws = 2
-units = 4
-revolutions = 2
-fs = 40000.0
-points_per_mesh = 20
-n_slices = 4
-
-[[tasks]]
-name = "detect"
-dataset = "tiny"
-
-[[models]]
-name = "random"
-[[models]]
-name = "threshold:residual_kurtosis"
-"""
+#: the tiny run of the benchmark fault tests: the chance detector and a threshold on the residual kurtosis
+TINY_RUN = FAULTS_TINY_RUN.format(name="tiny", seeds="[0]", results="{results}", root="{root}",
+                                  models='[[models]]\nname = "random"\n'
+                                         '[[models]]\nname = "threshold:residual_kurtosis"\n')
 
 
 def test_run_and_leaderboard(tmp_path, capsys):

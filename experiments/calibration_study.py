@@ -210,11 +210,18 @@ def run_cell(n_units: int, regime: str, sims: int, n_boot: int, ex=None) -> dict
     return {k: float(np.mean(v)) for k, v in cell.items()}
 
 
+def _one_blas_thread() -> None:
+    """A worker process uses one BLAS thread (the small products of a simulation lose to thread overhead)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+
+
 def run_study(sizes=(24, 96), regimes=tuple(REGIMES), sims: int = 1000, n_boot: int = 1000, workers: int = 1,
               on_cell=None) -> dict:
     """``{(n_units, regime): {check: rate}}`` over ``sims`` simulations each (``on_cell(table)`` after each cell)."""
     table = {}
-    ex = ProcessPoolExecutor(workers) if workers > 1 else None
+    ex = ProcessPoolExecutor(workers, initializer=_one_blas_thread) if workers > 1 else None
     try:
         for n in sizes:
             for r in regimes:

@@ -10,8 +10,9 @@ and computes, per task:
   and TPR at the deployed 1 % and 5 % thresholds (with the calibration units' uncertainty,
   :class:`~gearbench.bench.deployed.DeployedRate`, when the records hold the calibration scores), the
   earliest detectable crack level, the oracle TPR at 1 % FPR read off the test ROC, or MAE — each with
-  a 95 % interval: the percentile interval of the unit bootstrap (test units resampled) with one
-  repetition; with several, the two-stage interval of
+  a 95 % interval: the AUROC by the studentized unit bootstrap on its unbiased U-statistic variance
+  (:mod:`gearbench.bench.ustat`, refit component in the pivot); the others by the percentile interval of
+  the unit bootstrap (test units resampled) with one repetition; with several, the two-stage interval of
   :mod:`gearbench.bench.refit` (unit-bootstrap variance + between-repetition variance / R, Student's t
   at the Satterthwaite degrees of freedom: refit variance); the deployed rates with the linearised
   variance over test and calibration units (:meth:`~gearbench.bench.deployed.DeployedRate.influence`) on

@@ -125,11 +125,13 @@ def to_markdown(board: Board, datasets: dict | None = None) -> str:
 
     ``datasets``: the run manifest's ``datasets`` table (named by their folder, with their conditions).
     """
-    out = [f"Intervals: 95 % percentile bootstrap over test units ({board.n_boot} resamples; repetitions resampled "
-           "with them when there are several), pooled over folds; `n` = test units / test recordings behind every "
-           "interval.  AUROC between gearboxes: only pairs of recordings from different units.  FPR/TPR at the "
-           "thresholds deployed from healthy training/validation recordings; the oracle column reads its "
-           "threshold off the test ROC.  P(best): fraction of resamples in which the model has the best main "
+    out = [f"Intervals (95 %, over test units, {board.n_boot} unit-bootstrap resamples, pooled over folds; with "
+           "several repetitions the refit variance between them included): AUROC between gearboxes (only pairs of "
+           "recordings from different units) by the studentized unit bootstrap on its unbiased U-statistic "
+           "variance; FPR/TPR at the thresholds deployed from healthy validation recordings by the linearised "
+           "variance over test and calibration units (logit scale); MAE and the earliest level by the percentile "
+           "unit bootstrap.  `n` = test units / test recordings behind every interval.  The oracle column reads "
+           "its threshold off the test ROC.  P(best): fraction of resamples in which the model has the best main "
            "score.\n"]
     for note in board.notes:
         out.append(f"*Note: {note}.*\n")

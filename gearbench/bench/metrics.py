@@ -36,7 +36,10 @@ resamples, so paired differences and aggregates over tasks come from the same dr
 AUROC is a statistic of *pairs* of gearboxes: in a resample, a pair of recordings from two copies of
 one drawn unit is a pair from the same gearbox and is excluded, like the unit's own pairs, so the
 replicates estimate the same between-gearbox quantity as the point value (:class:`BetweenUnitAUROC`;
-the loop oracle is :func:`gearbench.testing.resampled_auroc_loop`).
+the loop oracle is :func:`gearbench.testing.resampled_auroc_loop`).  Its *interval* is not the percentile
+interval of these replicates (their variance carries the pair term several times over when a fold holds
+few units) but the studentized bootstrap on the unbiased U-statistic variance
+(:meth:`BetweenUnitAUROC.pair_statistic`, :mod:`gearbench.bench.ustat`).
 
 Repetitions (refit variance): with ``repetitions`` the bootstrap also draws, per resample, multinomial
 weights of the repetitions (cross-validation partitions with their training seeds), so an interval

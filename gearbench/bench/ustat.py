@@ -67,6 +67,7 @@ class PairStatistic:
         basis = self.N + self.D
         self._kl = [(k, m) for k in range(2 * R) for m in range(k, 2 * R)]
         self._stack = np.stack([basis[k] * basis[m] for k, m in self._kl], axis=2).reshape(n, -1)
+        self._basis = np.hstack(basis)  # (n, 2R·n): one product gives every C @ X_k
 
     @classmethod
     def of(cls, stat) -> PairStatistic:
@@ -98,8 +99,8 @@ class PairStatistic:
         C = np.asarray(C, dtype=float)
         B, R, n = C.shape[0], len(self.N), self.n_units
         with np.errstate(invalid="ignore", divide="ignore"):
-            NC = [C @ X for X in self.N]
-            DC = [C @ X for X in self.D]
+            XC = (C @ self._basis).reshape(B, 2 * R, n)
+            NC, DC = [XC[:, k] for k in range(R)], [XC[:, R + k] for k in range(R)]
             den = np.column_stack([0.5 * (x * C).sum(axis=1) for x in DC])
             th = np.column_stack([0.5 * (x * C).sum(axis=1) for x in NC]) / den
             a = 1.0 / (R * den)

@@ -135,7 +135,7 @@ class FleetBelief(FleetPolicy):
         self._st = np.zeros((n_envs, self.n_units, 1 + self.n_c * self.n_depths))
         self._age = np.zeros((n_envs, self.n_units))
         self._fresh = np.ones(n_envs, dtype=np.bool_)
-        self.last_failure_probability = np.zeros((n_envs, self.n_units))
+        self.summary = np.zeros((n_envs, self.n_units, 3))
 
     def forget(self, rows):
         self._fresh[rows] = True
@@ -143,11 +143,65 @@ class FleetBelief(FleetPolicy):
     def decide(self, obs, depth):
         u = np.ascontiguousarray(self.units(obs), dtype=np.float32)
         act = np.zeros((len(obs), self.n_units), dtype=np.int64)
-        _filter_and_decide(u, self._fresh, self._st, self._age, self.last_failure_probability, act, self._cols,
+        _filter_and_decide(u, self._fresh, self._st, self._age, self.summary, act, self._cols,
                            self._dec, self.n_c, self.n_depths, self.model.speeds_hz, self.model.load_arr,
                            *self._arrays)
         self._fresh[:] = False
         return act
+
+
+def allocate(act: np.ndarray, urgency: np.ndarray, find: np.ndarray, down: np.ndarray, on_hand: np.ndarray,
+             crew_size: int) -> np.ndarray:
+    """Per-unit requests → requests the crew and the spare stock can serve this step, most urgent first.
+
+    The environment serves down units first (one crew member and one spare each), then replacements, then
+    inspections, each in unit order; a request it cannot serve runs the unit at the lowest load.  Here the
+    replacements kept are the ``min(crew left, spares left)`` of highest ``urgency`` (the others run derated,
+    waiting); the inspections kept are the crew left's of highest ``find`` probability (the others run at full
+    load and ask again next step).  ``act`` (E, U) int, ``urgency``, ``find`` (E, U), ``down`` (E, U) bool,
+    ``on_hand`` (E,) spares on hand.
+    """
+    out = act.copy()
+    n_down = down.sum(axis=1)
+    served = np.minimum(np.minimum(n_down, crew_size), on_hand)
+    crew = crew_size - served
+    spares = on_hand - served
+    n_e, n_u = act.shape
+    rank_r = np.argsort(-np.where(act == REPLACE, urgency, -np.inf), axis=1, kind="stable")
+    rank_i = np.argsort(-np.where(act == INSPECT, find, -np.inf), axis=1, kind="stable")
+    rows = np.arange(n_e)
+    for j in range(n_u):
+        u = rank_r[:, j]
+        want = act[rows, u] == REPLACE
+        ok = want & (crew > 0) & (spares > 0)
+        out[rows[want & ~ok], u[want & ~ok]] = DERATE
+        crew = crew - ok
+        spares = spares - ok
+    for j in range(n_u):
+        u = rank_i[:, j]
+        want = act[rows, u] == INSPECT
+        ok = want & (crew > 0)
+        out[rows[want & ~ok], u[want & ~ok]] = FULL
+        crew = crew - ok
+    return out
+
+
+class FleetBeliefCoordinated(FleetBelief):
+    """:class:`FleetBelief` whose per-unit requests are allocated over the fleet (:func:`allocate`).
+
+    Replacements go to the units of highest posterior breakage probability, inspections to those of highest
+    probability of a find, within what the crew and the spare stock can serve this step; the per-unit
+    thresholds are those of :class:`FleetBelief` (tuned on the tuning episodes).
+    """
+
+    name = "fleet_belief_coordinated"
+
+    def decide(self, obs, depth):
+        act = super().decide(obs, depth)
+        u = self.units(obs)
+        down = u[:, :, self.f["down"]] > 0.5
+        return allocate(act, self.summary[:, :, 0], self.summary[:, :, 1], down,
+                        np.rint(obs[:, -3]).astype(np.int64), self.model.crew_size)
 
 
 def _build(m, lik, n_c: int, n_depths: int, lookahead: int) -> tuple:
@@ -165,14 +219,21 @@ def _build(m, lik, n_c: int, n_depths: int, lookahead: int) -> tuple:
     st = CrackState(g, None, m.tables)
     n_l = len(m.loads)
     tables = [st.table(s) for s in m.stresses]
-    hours, hp = m.step_hours, m.step_hours * m.peak_fraction
+    hours = m.step_hours
     dla = la[1] - la[0]
 
-    def one_step(depths, kc, s, lvl):
+    def one_step(depths, kc, s, lvl, run=hours):
         cc = c[kc] * m.cph[s]
-        mid, f1 = tables[n_l + lvl].advance_many(depths, np.full(depths.shape, cc * hp))
-        nxt, f2 = tables[lvl].advance_many(mid, np.full(depths.shape, cc * (hours - hp)))
+        mid, f1 = tables[n_l + lvl].advance_many(depths, np.full(depths.shape, cc * run * m.peak_fraction))
+        nxt, f2 = tables[lvl].advance_many(mid, np.full(depths.shape, cc * (run - run * m.peak_fraction)))
         return np.where(f1 | f2, g.critical_depth, nxt), f1 | f2
+
+    def move(new, f, k, lo_, w_, keep_, row):
+        x = (np.log(np.maximum(new, a[0])) - la[0]) / dla
+        i = np.clip(np.floor(x).astype(int), 0, D - 2)
+        lo_[row, k * D:(k + 1) * D] = k * D + i
+        w_[row, k * D:(k + 1) * D] = np.clip(x - i, 0.0, 1.0)
+        keep_[row, k * D:(k + 1) * D] = ~f
 
     n_s = len(m.speeds_rpm)
     lo = np.zeros((n_s * n_l, K * D), dtype=np.int64)
@@ -180,16 +241,20 @@ def _build(m, lik, n_c: int, n_depths: int, lookahead: int) -> tuple:
     keep = np.zeros((n_s * n_l, K * D))
     fail_h = np.zeros((n_s, K * D))
     full = int(m.action_load[0])
+    # the run after a partial-step inspection (full load, step_hours − inspection_hours), per speed
+    lo_i = np.zeros((n_s, K * D), dtype=np.int64)
+    w_i = np.zeros((n_s, K * D))
+    keep_i = np.ones((n_s, K * D))
+    rest = hours - m.inspection_hours
     for s in range(n_s):
+        if rest > 0.0:
+            for k in range(K):
+                move(*one_step(a, k, s, full, rest), k, lo_i, w_i, keep_i, s)
         for lvl in range(n_l):
             op = s * n_l + lvl
             for k in range(K):
                 new, f = one_step(a, k, s, lvl)
-                x = (np.log(np.maximum(new, a[0])) - la[0]) / dla
-                i = np.clip(np.floor(x).astype(int), 0, D - 2)
-                lo[op, k * D:(k + 1) * D] = k * D + i
-                w[op, k * D:(k + 1) * D] = np.clip(x - i, 0.0, 1.0)
-                keep[op, k * D:(k + 1) * D] = ~f
+                move(new, f, k, lo, w, keep, op)
                 if lvl == full:  # breakage within the lookahead at full load
                     cur, ever = new, f.copy()
                     for _ in range(lookahead - 1):
@@ -213,7 +278,7 @@ def _build(m, lik, n_c: int, n_depths: int, lookahead: int) -> tuple:
     return (a, la, pod, prior, lo, w, keep, fail_h, fail_h.mean(axis=0), np.ascontiguousarray(mean),
             np.ascontiguousarray(np.linalg.inv(cv + ridge)), np.ascontiguousarray(np.linalg.slogdet(cv + ridge)[1]),
             np.ascontiguousarray(mu[:, 0]), np.ascontiguousarray(np.linalg.inv(cov[:, 0] + ridge)),
-            np.ascontiguousarray(np.linalg.slogdet(cov[:, 0] + ridge)[1]))
+            np.ascontiguousarray(np.linalg.slogdet(cov[:, 0] + ridge)[1]), lo_i, w_i, keep_i)
 
 
 @njit(cache=True, nogil=True)
@@ -237,8 +302,39 @@ def _prior(st, prior, has_initiation):
 
 
 @njit(cache=True, nogil=True)
-def _filter_and_decide(units, fresh, states, ages, pfail, act, cols, dec, n_c, n_d, speeds_hz, loads, a, la, pod,
-                       prior, lo, w, keep, fail_h, fail_mean, mean, icov, logdet, mean0, icov0, logdet0):
+def _inspection_update(st, outcome, found, a, la, pod, n_c, n_d, buf):
+    """Inspection evidence on a unit's belief ``st`` (outcome −1: none).
+
+    A find (outcome 1) collapses the belief onto the found depth, keeping the C posterior of the depths next
+    to it; nothing found (0) multiplies by 1 − PoD(a).
+    """
+    if outcome > 0.5:
+        target = math.log(max(found, a[0]))
+        d = 0
+        for i in range(n_d):
+            if abs(la[i] - target) < abs(la[d] - target):
+                d = i
+        lo_d, hi_d = max(d - 2, 0), min(d + 3, n_d)
+        tot = 0.0
+        for k in range(n_c):
+            mk = 1e-12
+            for i in range(lo_d, hi_d):
+                mk += st[1 + k * n_d + i]
+            buf[k] = mk
+            tot += mk
+        st[:] = 0.0
+        for k in range(n_c):
+            st[1 + k * n_d + d] = buf[k] / tot
+    elif outcome > -0.5:
+        for k in range(n_c):
+            for i in range(n_d):
+                st[1 + k * n_d + i] *= 1.0 - pod[i]
+
+
+@njit(cache=True, nogil=True)
+def _filter_and_decide(units, fresh, states, ages, summary, act, cols, dec, n_c, n_d, speeds_hz, loads, a, la, pod,
+                       prior, lo, w, keep, fail_h, fail_mean, mean, icov, logdet, mean0, icov0, logdet0, lo_i, w_i,
+                       keep_i):
     """Update every unit's belief with its newest observation, then write its action (see the module doc)."""
     n_e, n_u = units.shape[0], units.shape[1]
     nf = mean.shape[2]
@@ -256,16 +352,24 @@ def _filter_and_decide(units, fresh, states, ages, pfail, act, cols, dec, n_c, n
             s = _nearest(ob[cols[0]], speeds_hz)
             lvl = _nearest(ob[cols[1]], loads)
             op = s * n_l + lvl
-            if fresh[e] or ob[cols[6]] > 0.5 or age < ages[e, u]:
+            outcome = ob[cols[4]]
+            restart = fresh[e] or ob[cols[6]] > 0.5 or age < ages[e, u]
+            # a partial-step inspection (it ran after it): the inspection saw the depth before the run
+            first = outcome > -0.5 and not restart and age > ages[e, u]
+            if restart:
                 _prior(st, prior, lam > 0)
-            elif age > ages[e, u]:
+            if first:
+                _inspection_update(st, outcome, np.float64(ob[cols[5]]), a, la, pod, n_c, n_d, buf)
+            if not restart and age > ages[e, u]:
                 for i in range(n):  # growth over the step run (no breakage seen: broken states dropped)
                     buf[i] = 0.0
                 for i in range(n):
-                    x = st[1 + i] * keep[op, i]
-                    j = lo[op, i]
-                    buf[j] += x * (1.0 - w[op, i])
-                    buf[j + 1] += x * w[op, i]
+                    if first:
+                        x, j, wi = st[1 + i] * keep_i[s, i], lo_i[s, i], w_i[s, i]
+                    else:
+                        x, j, wi = st[1 + i] * keep[op, i], lo[op, i], w[op, i]
+                    buf[j] += x * (1.0 - wi)
+                    buf[j + 1] += x * wi
                 for i in range(n):
                     st[1 + i] = buf[i]
                 a0, a1 = ages[e, u], age
@@ -275,28 +379,8 @@ def _filter_and_decide(units, fresh, states, ages, pfail, act, cols, dec, n_c, n
                     for i in range(n):
                         st[1 + i] += new * prior[i]
             ages[e, u] = age
-            outcome = ob[cols[4]]
-            if outcome > 0.5 and not fresh[e]:  # a find: collapse onto the found depth
-                target = math.log(max(np.float64(ob[cols[5]]), a[0]))
-                d = 0
-                for i in range(n_d):
-                    if abs(la[i] - target) < abs(la[d] - target):
-                        d = i
-                lo_d, hi_d = max(d - 2, 0), min(d + 3, n_d)
-                tot = 0.0
-                for k in range(n_c):
-                    mk = 1e-12
-                    for i in range(lo_d, hi_d):
-                        mk += st[1 + k * n_d + i]
-                    buf[k] = mk
-                    tot += mk
-                st[:] = 0.0
-                for k in range(n_c):
-                    st[1 + k * n_d + d] = buf[k] / tot
-            elif outcome > -0.5 and not fresh[e]:
-                for k in range(n_c):
-                    for i in range(n_d):
-                        st[1 + k * n_d + i] *= 1.0 - pod[i]
+            if not first and not fresh[e]:
+                _inspection_update(st, outcome, np.float64(ob[cols[5]]), a, la, pod, n_c, n_d, buf)
             # feature likelihood at every depth and healthy
             for i in range(n_d):
                 q = 0.0
@@ -329,13 +413,16 @@ def _filter_and_decide(units, fresh, states, ages, pfail, act, cols, dec, n_c, n
                 tot = st.sum()
             st /= tot
             # decision
-            here, avg, find = 0.0, 0.0, 0.0
+            here, avg, find, depth = 0.0, 0.0, 0.0, 0.0
             for i in range(n):
                 here += st[1 + i] * fail_h[s, i]
                 avg += st[1 + i] * fail_mean[i]
                 find += st[1 + i] * pod[i % n_d]
+                depth += st[1 + i] * a[i % n_d]
             p = stay * here + (1.0 - stay) * avg
-            pfail[e, u] = p
+            summary[e, u, 0] = p
+            summary[e, u, 1] = find
+            summary[e, u, 2] = depth
             if ob[cols[6]] > 0.5:
                 act[e, u] = FULL
             elif p >= dec[0]:
@@ -353,5 +440,12 @@ NEVER = 2.0
 PARAM_GRID = _grid(replace_threshold=(0.1, 0.2, 0.35, 0.5), derate_threshold=(0.1, NEVER),
                    inspect_threshold=(0.05, 0.1, 0.2, NEVER), inspect_gap_hours=(24.0,), lookahead=(6,))
 
+#: Tuning grid of the coordinated reference: the inspection thresholds reach lower (an inspection request no
+#: longer takes the crew from a more urgent unit, so cheaper evidence can be asked for).
+COORDINATED_GRID = _grid(replace_threshold=(0.1, 0.2, 0.35, 0.5), derate_threshold=(0.1, NEVER),
+                         inspect_threshold=(0.02, 0.05, 0.1, NEVER), inspect_gap_hours=(24.0,), lookahead=(6,))
+
 register("fleet_belief", FleetBelief, param_grid=PARAM_GRID, env=FLEET_ENV_ID, kind="reference",
          description="grid filter per gearbox on the features; acts on the posterior breakage probability")
+register("fleet_belief_coordinated", FleetBeliefCoordinated, param_grid=COORDINATED_GRID, env=FLEET_ENV_ID,
+         kind="reference", description="fleet_belief with the crew and spares allocated to the most urgent units")

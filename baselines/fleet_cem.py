@@ -29,7 +29,7 @@ from gearbench.envs import FLEET_ENV_ID, model_files
 from gearbench.envs.evaluation import TRAIN_SEED0
 from gearbench.envs.policies import register
 
-from .fleet_policies import FleetPolicy, unit_view
+from .fleet_policies import EwmaInputs, FleetPolicy
 
 EWMA = 0.3
 N_ACTIONS = 5
@@ -42,27 +42,18 @@ def n_inputs(model) -> int:
     return 2 * len(model.features) + 9
 
 
-class UnitInputs:
+class UnitInputs(EwmaInputs):
     """The policy's input transform (see the module doc); stateful per fleet (the EWMA)."""
 
     def __init__(self, model):
-        self.m = model
-        self.nf = len(model.features)
+        super().__init__(model)
+        self.ewma_shape = (self.nf,)
         self.cols = [model.field(n) for n in ("hours_since_replacement", "hours_since_inspection", "inspection",
                                               "inspected_depth", "down")]
 
-    def start(self, n_envs: int) -> None:
-        self._ew = np.zeros((n_envs, self.m.n_units, self.nf))
-        self._age = np.zeros((n_envs, self.m.n_units))
-
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        m, nf = self.m, self.nf
-        n = len(obs)
-        if not hasattr(self, "_ew") or len(self._ew) != n:
-            self.start(n)
-        u, age, new, x = unit_view(m, obs, self._age)
-        self._age = age
-        self._ew[new] = 0.0
+        m, nf, n = self.m, self.nf, len(obs)
+        u, age, x = self.advance(obs)
         self._ew = (1 - EWMA) * self._ew + EWMA * x
         out = np.empty((n, m.n_units, n_inputs(m)))
         out[:, :, :nf] = x
@@ -119,14 +110,18 @@ class FleetCEM(FleetPolicy):
 
 
 class _Population(FleetPolicy):
-    """``P`` weight sets acting on P consecutive blocks of fleets of one vector env (training only)."""
+    """``P`` weight sets acting on P consecutive blocks of fleets of one vector env (training only).
 
-    def __init__(self, weights: np.ndarray):
+    ``inputs``: the per-unit input transform (a callable (E, D) → (E, U, n_inputs) with ``start``).
+    """
+
+    def __init__(self, weights: np.ndarray, make_inputs=UnitInputs):
         self.Ws = weights  # (P, n_inputs, 5)
+        self.make_inputs = make_inputs
 
     def bind(self, env):
         super().bind(env)
-        self.inputs = UnitInputs(self.model)
+        self.inputs = self.make_inputs(self.model)
         return self
 
     def start(self, n_envs):
@@ -139,23 +134,18 @@ class _Population(FleetPolicy):
         return np.einsum("peui,pia->peua", xb, self.Ws).argmax(axis=3).reshape(len(obs), self.n_units)
 
 
-def train(out, env_kwargs: dict | None = None, seed: int = 0, time_limit_s: float = 600.0, select=None,
-          **hyper) -> dict:
-    """Run the cross-entropy method and save the iteration mean that ``select`` ranks best to ``out``.
+def cross_entropy(vec, dim: int, make_inputs, mean_policy, select, hp: dict, seed: int, time_limit_s: float):
+    """The cross-entropy method over shared linear per-unit weights (see the module doc).
 
-    ``time_limit_s``: budget in CPU seconds of this process; ``select(policy) -> mean tuning cost``
-    (required).  Returns the training record (also in the model's metadata).
+    ``vec``: a vector env of population × episodes fleets; ``make_inputs(model)``: the input transform;
+    ``mean_policy(W)``: the policy of an iteration mean, scored by ``select``.  Returns (history, (best
+    tuning cost, iteration, W), CPU s, wall s).
     """
-    from gearbench.envs.fleet_evaluation import TUNING_BANK, make_vector, rollout
+    from gearbench.envs.fleet_evaluation import rollout
 
-    if select is None:
-        raise ValueError("select = None: give the function that scores a policy on the tuning episodes")
-    hp = {**DEFAULTS, **{k: v for k, v in hyper.items() if k in DEFAULTS}}
     n_pop, n_elite, n_ep = int(hp["population"]), int(hp["elite"]), int(hp["episodes"])
     if not 2 <= n_elite < n_pop:
         raise ValueError(f"elite = {n_elite} must be in 2..population − 1 = {n_pop - 1}")
-    vec = make_vector(n_pop * n_ep, TUNING_BANK, **(env_kwargs or {}))
-    dim = n_inputs(vec.model)
     rng = np.random.default_rng(seed)
     mu = np.zeros((dim, N_ACTIONS))
     mu[-1, 0] = hp["full_load_prior"]  # bias: start near "full load"
@@ -165,21 +155,39 @@ def train(out, env_kwargs: dict | None = None, seed: int = 0, time_limit_s: floa
     for it in range(int(hp["iterations"])):
         pop = mu + sigma * rng.standard_normal((n_pop, dim, N_ACTIONS))
         seeds = [TRAIN_SEED0 + it * n_ep + i for i in range(n_ep)] * n_pop
-        cost = rollout(_Population(pop), vec, seeds)["cost"].reshape(n_pop, n_ep).mean(axis=1)
+        cost = rollout(_Population(pop, make_inputs), vec, seeds)["cost"].reshape(n_pop, n_ep).mean(axis=1)
         elite = pop[np.argsort(cost)[:n_elite]]
         mu = elite.mean(axis=0)
         sigma = np.maximum(elite.std(axis=0), hp["sigma_floor"])
-        score = float(select(FleetCEM(weights=mu)))
+        score = float(select(mean_policy(mu)))
         history.append({"iteration": it, "train_cost_best": float(cost.min()), "train_cost_mean": float(cost.mean()),
                         "tuning_cost": score, "cpu_s": round(time.process_time() - t0, 1)})
         if best is None or score < best[0]:
             best = (score, it, mu.copy())
         if time.process_time() - t0 >= time_limit_s:
             break
+    return history, best, round(time.process_time() - t0, 1), round(time.perf_counter() - w0, 1)
+
+
+def train(out, env_kwargs: dict | None = None, seed: int = 0, time_limit_s: float = 600.0, select=None,
+          **hyper) -> dict:
+    """Run the cross-entropy method and save the iteration mean that ``select`` ranks best to ``out``.
+
+    ``time_limit_s``: budget in CPU seconds of this process; ``select(policy) -> mean tuning cost``
+    (required).  Returns the training record (also in the model's metadata).
+    """
+    from gearbench.envs.fleet_evaluation import TUNING_BANK, make_vector
+
+    if select is None:
+        raise ValueError("select = None: give the function that scores a policy on the tuning episodes")
+    hp = {**DEFAULTS, **{k: v for k, v in hyper.items() if k in DEFAULTS}}
+    vec = make_vector(int(hp["population"]) * int(hp["episodes"]), TUNING_BANK, **(env_kwargs or {}))
+    history, best, cpu, wall = cross_entropy(vec, n_inputs(vec.model), UnitInputs, lambda w: FleetCEM(weights=w),
+                                             select, hp, seed, time_limit_s)
     record = {"env": FLEET_ENV_ID, "env_kwargs": env_kwargs or {}, "hyper": hp, "seed": seed, "ewma": EWMA,
               "iterations": len(history), "history": history, "selected": best[1],
-              "total_timesteps": int(len(history) * n_pop * n_ep * vec.model.horizon),
-              "train_cpu_s": round(time.process_time() - t0, 1), "train_wall_s": round(time.perf_counter() - w0, 1)}
+              "total_timesteps": int(len(history) * vec.num_envs * vec.model.horizon),
+              "train_cpu_s": cpu, "train_wall_s": wall}
     model_files.save(out, {"W": best[2]}, record)
     return record
 

@@ -97,6 +97,35 @@ def unit_view(model, obs: np.ndarray, prev_age: np.ndarray):
     return u, age, new, x
 
 
+class EwmaInputs:
+    """Base of the learned policies' input transforms: per-gearbox running averages restarted on a new pinion.
+
+    ``ewma_shape``: the trailing shape of the averages per gearbox (the features, times the weights).
+    :meth:`advance` reads one batch of observations (:func:`unit_view`), zeroes the averages of the gearboxes
+    that restarted and returns ``(u, age, x)``; the subclass updates ``self._ew`` and builds its input.
+    """
+
+    ewma_shape: tuple = ()
+
+    def __init__(self, model):
+        self.m = model
+        self.nf = len(model.features)
+
+    def start(self, n_envs: int) -> None:
+        """Zero the averages of ``n_envs`` fleets."""
+        self._ew = np.zeros((n_envs, self.m.n_units, *self.ewma_shape))
+        self._age = np.zeros((n_envs, self.m.n_units))
+
+    def advance(self, obs: np.ndarray):
+        """(u, age, x) of :func:`unit_view` for observations (E, D), the restarted averages zeroed."""
+        if not hasattr(self, "_ew") or len(self._ew) != len(obs):
+            self.start(len(obs))
+        u, age, new, x = unit_view(self.m, obs, self._age)
+        self._age = age
+        self._ew[new] = 0.0
+        return u, age, x
+
+
 class FleetRunToFailure(FleetPolicy):
     """Full load, never inspect or replace."""
 

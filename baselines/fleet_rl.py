@@ -25,7 +25,7 @@ from gearbench.envs import FLEET_ENV_ID, model_files
 from gearbench.envs.evaluation import TRAIN_SEED0
 from gearbench.envs.policies import register
 
-from .fleet_policies import FleetPolicy, unit_view
+from .fleet_policies import EwmaInputs, FleetPolicy
 
 EWMA = (0.3, 0.05)
 REQUIRES = ("torch", "stable_baselines3")
@@ -34,26 +34,17 @@ DEFAULTS = {"net_arch": (64, 64), "n_steps": 32, "batch_size": 1024, "n_epochs":
             "full_load_prior": 1.5}
 
 
-class FleetFeatures:
+class FleetFeatures(EwmaInputs):
     """The learned policy's observation transform (see the module doc); stateful per fleet."""
 
     def __init__(self, model):
-        self.m = model
-        self.nf = len(model.features)
+        super().__init__(model)
+        self.ewma_shape = (self.nf, len(EWMA))
         self.dim = model.n_units * (self.nf * (1 + len(EWMA)) + 7) + 3
 
-    def start(self, n_envs: int) -> None:
-        self._ew = np.zeros((n_envs, self.m.n_units, self.nf, len(EWMA)))
-        self._age = np.zeros((n_envs, self.m.n_units))
-
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        m, nf = self.m, self.nf
-        n = len(obs)
-        if not hasattr(self, "_ew") or len(self._ew) != n:
-            self.start(n)
-        u, age, new, x = unit_view(m, obs, self._age)
-        self._age = age
-        self._ew[new] = 0.0
+        m, nf, n = self.m, self.nf, len(obs)
+        u, _, x = self.advance(obs)
         for i, a in enumerate(EWMA):
             self._ew[:, :, :, i] = (1 - a) * self._ew[:, :, :, i] + a * x
         hmax = m.horizon * m.step_hours

@@ -46,11 +46,11 @@ def _flat_filter(pol, n_e=1):
 
 def _run_filter(pol, arrays, units, fresh, st, ages):
     act = np.zeros(units.shape[:2], dtype=np.int64)
-    pf = np.zeros(units.shape[:2])
+    pf = np.zeros((*units.shape[:2], 3))
     m = pol.model
     fb._filter_and_decide(units, fresh, st, ages, pf, act, pol._cols, pol._dec, pol.n_c, pol.n_depths,
                           m.speeds_hz, m.load_arr, *arrays)
-    return act, pf
+    return act, pf[..., 0]
 
 
 def _units(pol, age, inspection=-1.0):

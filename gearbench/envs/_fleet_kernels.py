@@ -28,7 +28,7 @@ MATERIAL, OPERATING, INSPECTION, MEASUREMENT = 0, 1, 2, 3
 PAR = ("step_hours", "peak_fraction", "op_change_prob", "pod_a50", "pod_beta", "cost_inspection",
        "cost_replacement", "cost_failure", "price_per_hour", "lead_time", "crew_size", "paris_c_median",
        "paris_c_log_std", "initial_depth_median", "initial_depth_log_std", "a_min", "critical_depth",
-       "initiation_scale_hours", "initiation_shape", "horizon", "bank_depth_step")
+       "initiation_scale_hours", "initiation_shape", "horizon", "bank_depth_step", "inspection_hours")
 _STEP_HOURS = 0
 _PEAK_FRACTION = 1
 _OP_CHANGE_PROB = 2
@@ -50,6 +50,7 @@ _INITIATION_SCALE_HOURS = 17
 _INITIATION_SHAPE = 18
 _HORIZON = 19
 _BANK_DEPTH_STEP = 20
+_INSPECTION_HOURS = 21
 KEEP_FULL, INSPECT_ACTION, REPLACE_ACTION = 0, 3, 4
 UNIT_OBS_EXTRA = 7  # speed, load, hours since replacement / inspection, inspection, inspected depth, down
 FLEET_OBS = 3       # spares on hand, steps to the next arrival, time fraction
@@ -146,6 +147,20 @@ def _crack_advance(fstate, e, u, hours, cph, k, tdep, tg, tlen, arrest, fail, gr
         return True, run + dt
     fstate[e, u, 1] += hours
     return False, hours
+
+
+@njit(**_INLINE)
+def _run_unit(fstate, e, u, hours, pfrac, rate, lvl, n_loads, tdep, tg, tlen, arrest, fail, grows):
+    """Run unit u of env e for ``hours`` at load index lvl, the first ``pfrac`` of it at the load peaks."""
+    hp = hours * pfrac
+    run = 0.0
+    failed = False
+    if hp > 0.0:
+        failed, run = _crack_advance(fstate, e, u, hp, rate, n_loads + lvl, tdep, tg, tlen, arrest, fail, grows)
+    if not failed:
+        failed, rest = _crack_advance(fstate, e, u, hours - hp, rate, lvl, tdep, tg, tlen, arrest, fail, grows)
+        run += rest
+    return failed, run
 
 
 @njit(**_INLINE)
@@ -301,8 +316,8 @@ def _step_one(e, actions, fstate, istate, timers, tstep, keys, par, cph, action_
         if istate[e, u, 2] == 1:  # down, waiting for a spare or the crew
             cost += par[_PRICE_PER_HOUR] * hours
             continue
+        run_hours = hours
         if sv == 3:
-            cost += par[_COST_INSPECTION] + par[_PRICE_PER_HOUR] * hours
             counts[e, 2] += 1
             depth = fstate[e, u, 0]
             pod = 0.0
@@ -312,22 +327,21 @@ def _step_one(e, actions, fstate, istate, timers, tstep, keys, par, cph, action_
             istate[e, u, 4] = 1 if hit else 0
             fstate[e, u, 7] = depth if hit else 0.0
             fstate[e, u, 6] = 0.0
-            continue
-        if sv == -1:
+            run_hours = hours - par[_INSPECTION_HOURS]
+            if run_hours <= 0.0:  # the inspection takes the whole step
+                cost += par[_COST_INSPECTION] + par[_PRICE_PER_HOUR] * hours
+                continue
+            cost += par[_COST_INSPECTION]
+            lvl = action_load[0]  # the rest of the step at full load
+        elif sv == -1:
             counts[e, 3] += 1
             lvl = action_load[2]
         else:
             lvl = action_load[actions[e, u]]
         istate[e, u, 1] = lvl
         rate = cph[istate[e, u, 0]]
-        hp = hours * pfrac
-        run = 0.0
-        failed = False
-        if hp > 0.0:
-            failed, run = _crack_advance(fstate, e, u, hp, rate, n_loads + lvl, tdep, tg, tlen, arrest, fail, grows)
-        if not failed:
-            failed, rest = _crack_advance(fstate, e, u, hours - hp, rate, lvl, tdep, tg, tlen, arrest, fail, grows)
-            run += rest
+        failed, run = _run_unit(fstate, e, u, run_hours, pfrac, rate, lvl, n_loads, tdep, tg, tlen, arrest, fail,
+                                grows)
         cost += par[_PRICE_PER_HOUR] * (hours - run * loads[lvl] / full)
         fstate[e, u, 5] += run
         fstate[e, u, 6] += run

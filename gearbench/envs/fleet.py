@@ -92,7 +92,8 @@ class FleetModel:
                  loads=(20.0, 30.0, 40.0), op_change_prob: float = 0.1, peak_factor: float = 3.0,
                  peak_fraction: float = 0.01, cost_inspection: float = 0.05, cost_replacement: float = 1.0,
                  cost_failure: float = 10.0, price_per_hour: float = 0.1, crew_size: int = 1, spares: int = 1,
-                 lead_time: int = 24, pod_a50: float = 0.3e-3, pod_beta: float = 0.3, growth: dict | None = None,
+                 lead_time: int = 24, pod_a50: float = 0.3e-3, pod_beta: float = 0.3,
+                 inspection_hours: float | None = None, growth: dict | None = None,
                  features=DEFAULT_FEATURES, measurement: dict | None = None, n_depths: int = 53,
                  n_draws: int = 128, bank_seed: int = 0, cache_dir=paths.DEFAULT_CACHE, progress: bool = False):
         self.n_units = v.integer("n_units", n_units, lo=1, hi=1024)
@@ -102,13 +103,18 @@ class FleetModel:
         self.op_change_prob = v.real("op_change_prob", op_change_prob, lo=0.0, hi=1.0)
         self.peak_factor = v.real("peak_factor", peak_factor, lo=1.0, hi=10.0)
         self.peak_fraction = v.real("peak_fraction", peak_fraction, lo=0.0, hi=1.0, hi_open=True)
-        for name in ("cost_inspection", "cost_replacement", "cost_failure", "price_per_hour"):
-            setattr(self, name, v.non_negative(name, locals()[name]))
+        self.cost_inspection = v.non_negative("cost_inspection", cost_inspection)
+        self.cost_replacement = v.non_negative("cost_replacement", cost_replacement)
+        self.cost_failure = v.non_negative("cost_failure", cost_failure)
+        self.price_per_hour = v.non_negative("price_per_hour", price_per_hour)
         self.crew_size = v.integer("crew_size", crew_size, lo=1, hi=self.n_units)
         self.spares = v.integer("spares", spares, lo=1, hi=64)
         self.lead_time = v.integer("lead_time", lead_time, lo=0, hi=10_000)
         self.pod_a50 = v.positive("pod_a50", pod_a50)
         self.pod_beta = v.positive("pod_beta", pod_beta)
+        self.inspection_hours = (self.step_hours if inspection_hours is None else
+                                 v.real("inspection_hours", inspection_hours, lo=0.0, hi=self.step_hours,
+                                        lo_open=True))
         self.settings = MeasurementSettings(**(measurement or {}))
         self.speeds_rpm = check_speeds(speeds_rpm, self.settings.fs)
         lo = tuple(sorted(v.positive("loads", t) for t in loads))
@@ -163,7 +169,8 @@ class FleetModel:
                "paris_c_log_std": g.paris_c_log_std, "initial_depth_median": g.initial_depth_median,
                "initial_depth_log_std": g.initial_depth_log_std, "a_min": g.a_min,
                "critical_depth": g.critical_depth, "initiation_scale_hours": g.initiation_scale_hours,
-               "initiation_shape": g.initiation_shape, "horizon": self.horizon, "bank_depth_step": self.dd}
+               "initiation_shape": g.initiation_shape, "horizon": self.horizon, "bank_depth_step": self.dd,
+               "inspection_hours": self.inspection_hours}
         self.par = np.array([float(par[name]) for name in k.PAR])
         self.unit_fields = (*self.features, "speed", "load", "hours_since_replacement", "hours_since_inspection",
                             "inspection", "inspected_depth", "down")
@@ -326,9 +333,9 @@ class GearFleetEnv(gym.Env):
             self._new_pinion(u)
         return self._obs(0), self._info()
 
-    def _run(self, u: int, lvl: int) -> tuple[bool, float]:
+    def _run(self, u: int, lvl: int, hours: float) -> tuple[bool, float]:
         m = self.model
-        crack, cph, hours = self._crack[u], m.cph[self._speed[u]], m.step_hours
+        crack, cph = self._crack[u], m.cph[self._speed[u]]
         hp = hours * m.peak_fraction
         failed, run = False, 0.0
         if hp > 0.0:
@@ -381,22 +388,27 @@ class GearFleetEnv(gym.Env):
             if self._down[u]:
                 cost += price * hours
                 continue
+            run_hours = hours
             if sv == 3:
-                cost += m.cost_inspection + price * hours
                 self._counts[2] += 1
                 depth = self._crack[u].depth
                 pod = 1.0 / (1.0 + (depth / m.pod_a50) ** (-1.0 / m.pod_beta)) if depth > 0.0 else 0.0
                 hit = depth > 0.0 and self._u(k.INSPECTION, u, c) < pod
                 self._insp[u], self._found[u] = (1 if hit else 0), (depth if hit else 0.0)
                 self._since_insp[u] = 0.0
-                continue
-            if sv == -1:
+                run_hours = hours - m.inspection_hours
+                if run_hours <= 0.0:  # the inspection takes the whole step
+                    cost += m.cost_inspection + price * hours
+                    continue
+                cost += m.cost_inspection
+                lvl = int(m.action_load[0])  # the rest of the step at full load
+            elif sv == -1:
                 self._counts[3] += 1
                 lvl = int(m.action_load[2])
             else:
                 lvl = int(m.action_load[a[u]])
             self._load[u] = lvl
-            failed, run = self._run(u, lvl)
+            failed, run = self._run(u, lvl, run_hours)
             cost += price * (hours - run * m.loads[lvl] / m.loads[-1])
             self._since_repl[u] += run
             self._since_insp[u] += run
@@ -406,3 +418,41 @@ class GearFleetEnv(gym.Env):
                 self._down[u] = True
         self._t = c
         return self._obs(c), -cost, False, self._t >= m.horizon, self._info(cost=cost)
+
+
+#: Defaults of ``gearbench/GearFleet-v1`` that differ from ``GearFleet-v0`` (see :class:`GearFleetV1Env`).
+V1_DEFAULTS = {"pod_a50": 0.15e-3}
+
+
+class GearFleetV1Env(GearFleetEnv):
+    """``gearbench/GearFleet-v1``: the ``GearFleet-v0`` fleet, inspected by eddy current (not magnetic particles).
+
+    Same state, observation, action, transition, cost and horizon as ``GearFleet-v0`` (the module doc's MDP
+    table); the defaults that differ, each with its reason:
+
+    =============  ========  ========  ==========================================================================
+    parameter      v0        v1        reason
+    =============  ========  ========  ==========================================================================
+    ``pod_a50``    0.3 mm    0.15 mm   Depth found with probability 1/2.  The inspection of v1 is an eddy-current
+                                       scan of the root fillet instead of a magnetic-particle one: eddy current
+                                       responds to the crack's interruption of the induced current, not to a
+                                       particle indication that must be seen by eye, and its published PoD
+                                       curves for surface-breaking fatigue cracks in steel sit at a few tenths of
+                                       a millimetre of crack size for a90 (MIL-HDBK-1823A-style log-logistic
+                                       fits); with the same slope (``pod_beta`` = 0.3, a90/a50 = 9^0.3 = 1.9)
+                                       a50 = 0.15 mm puts a90 at 0.29 mm depth.  The same stand-still, crew and
+                                       cost as the v0 inspection (a probe scan of the fillet, as long as a
+                                       particle inspection).
+    =============  ========  ========  ==========================================================================
+
+    What v1 does *not* change, and why (measured by ``python experiments/fleet_diagnosis.py``,
+    ``docs/policies/fleet_diagnosis.md``): a longer averaged diagnostic measurement would lower the feature
+    noise by √n but the vibration signature of a root crack is below the noise up to ~0.5 mm whatever n is
+    (the stiffness loss grows with about the fourth power of the depth), and from 0.6 mm a crack at full load
+    breaks within 2 steps; so a diagnostic-run action would be bought at its production cost for ~1 step of
+    warning.  The growth physics, the load levels (derating below the peaks' arrest depth), the crew, the
+    spare stock and its lead time stay those of v0.
+    """
+
+    def __init__(self, render_mode=None, **params):
+        super().__init__(render_mode, **{**V1_DEFAULTS, **params})

@@ -30,7 +30,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _fleet_kernels as k
-from .fleet import N_ACTIONS, FleetModel
+from .fleet import N_ACTIONS, V1_DEFAULTS, FleetModel
 
 
 class GearFleetVectorEnv(VectorEnv):
@@ -161,3 +161,11 @@ class GearFleetVectorEnv(VectorEnv):
         if not self.copy:
             return self._obs, self._reward, self._term, self._trunc, {}
         return self._obs.copy(), self._reward.copy(), self._term.copy(), self._trunc.copy(), {}
+
+
+class GearFleetV1VectorEnv(GearFleetVectorEnv):
+    """``gearbench/GearFleet-v1`` (:class:`gearbench.envs.fleet.GearFleetV1Env`) as a vector env."""
+
+    def __init__(self, num_envs: int = 1, render_mode=None, threads: int | None = None, copy: bool = True,
+                 **params):
+        super().__init__(num_envs, render_mode, threads, copy, **{**V1_DEFAULTS, **params})

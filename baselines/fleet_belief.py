@@ -355,7 +355,7 @@ def _filter_and_decide(units, fresh, states, ages, summary, act, cols, dec, n_c,
             outcome = ob[cols[4]]
             restart = fresh[e] or ob[cols[6]] > 0.5 or age < ages[e, u]
             # a partial-step inspection (it ran after it): the inspection saw the depth before the run
-            first = outcome > -0.5 and not restart and age > ages[e, u]
+            first = outcome > -0.5 and not restart and age > ages[e, u]  # (nothing found: a find stops it)
             if restart:
                 _prior(st, prior, lam > 0)
             if first:
@@ -440,10 +440,12 @@ NEVER = 2.0
 PARAM_GRID = _grid(replace_threshold=(0.1, 0.2, 0.35, 0.5), derate_threshold=(0.1, NEVER),
                    inspect_threshold=(0.05, 0.1, 0.2, NEVER), inspect_gap_hours=(24.0,), lookahead=(6,))
 
-#: Tuning grid of the coordinated reference: the inspection thresholds reach lower (an inspection request no
-#: longer takes the crew from a more urgent unit, so cheaper evidence can be asked for).
-COORDINATED_GRID = _grid(replace_threshold=(0.1, 0.2, 0.35, 0.5), derate_threshold=(0.1, NEVER),
-                         inspect_threshold=(0.02, 0.05, 0.1, NEVER), inspect_gap_hours=(24.0,), lookahead=(6,))
+#: Tuning grid of the coordinated reference: the inspection thresholds reach lower and the gaps shorter (an
+#: inspection request no longer takes the crew from a more urgent unit, so cheaper evidence can be asked for),
+#: and the breakage probability may look as far ahead as the spare lead time (24 steps: a find is then
+#: replaced at once instead of when its breakage is near).
+COORDINATED_GRID = _grid(replace_threshold=(0.2, 0.5), derate_threshold=(0.1, NEVER),
+                         inspect_threshold=(0.01, 0.02, 0.05), inspect_gap_hours=(8.0, 24.0), lookahead=(6, 24))
 
 register("fleet_belief", FleetBelief, param_grid=PARAM_GRID, env=FLEET_ENV_ID, kind="reference",
          description="grid filter per gearbox on the features; acts on the posterior breakage probability")

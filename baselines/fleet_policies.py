@@ -14,7 +14,8 @@ the scalar environment through the same code.  Registered with :mod:`gearbench.e
                            ``depth_threshold`` triggers a replacement (repeated until served; the unit runs
                            derated while it waits), a find below it or nothing found restarts the average;
                            ``age_hours`` adds an age replacement, ``inspect_every`` a periodic inspection
-                           (operating hours since the last inspection or replacement).
+                           (operating hours since the last inspection or replacement), once the pinion
+                           has run ``inspect_from_age`` hours.
 ``fleet_true_state``       reference that sees the true crack depths (the environment's state): derate at
                            depth ≥ ``derate_depth``, replace at depth ≥ ``replace_depth`` (m).  Perfect
                            information about the depth, not about the future: an optimistic bound for any
@@ -158,7 +159,7 @@ class FleetCondition(FleetPolicy):
 
     def __init__(self, feature: str = "residual_rms", threshold: float = 1.1, smoothing: float = 1.0,
                  depth_threshold: float = 0.0, derate_threshold: float = np.inf, age_hours: float = np.inf,
-                 inspect_every: float = np.inf):
+                 inspect_every: float = np.inf, inspect_from_age: float = 0.0):
         self.feature = feature
         self.threshold = float(threshold)
         self.smoothing = float(smoothing)
@@ -166,6 +167,7 @@ class FleetCondition(FleetPolicy):
         self.derate_threshold = float(derate_threshold)
         self.age_hours = float(age_hours)
         self.inspect_every = float(inspect_every)
+        self.inspect_from_age = float(inspect_from_age)
 
     def bind(self, env):
         super().bind(env)
@@ -204,7 +206,7 @@ class FleetCondition(FleetPolicy):
         a = self.smoothing
         x = u[:, :, f[self.feature]]
         self._ewma = np.where(served | new, self._ewma, (1 - a) * self._ewma + a * x)
-        due = u[:, :, f["hours_since_inspection"]] >= self.inspect_every
+        due = (u[:, :, f["hours_since_inspection"]] >= self.inspect_every) & (age >= self.inspect_from_age)
         alarm = ((self._ewma > self.threshold) | due) & ~self._want_replace
         self._want_inspect |= alarm
         self._want_replace |= age >= self.age_hours
@@ -215,7 +217,8 @@ class FleetCondition(FleetPolicy):
     def params(self):
         return {"feature": self.feature, "threshold": self.threshold, "smoothing": self.smoothing,
                 "depth_threshold": self.depth_threshold, "derate_threshold": self.derate_threshold,
-                "age_hours": self.age_hours, "inspect_every": self.inspect_every}
+                "age_hours": self.age_hours, "inspect_every": self.inspect_every,
+                **({"inspect_from_age": self.inspect_from_age} if self.inspect_from_age else {})}
 
 
 class FleetTrueState(FleetPolicy):
@@ -252,6 +255,14 @@ PARAM_GRIDS = {
                              inspect_every=(24, 48, 96, INF)),
     "fleet_true_state": _grid(derate_depth=(0.05e-3, 0.1e-3, 0.2e-3, 0.4e-3, INF),
                               replace_depth=(0.2e-3, 0.4e-3, 0.6e-3, 1.0e-3, 1.5e-3)),
+}
+#: Grids of ``GearFleet-v1`` where they differ: its inspections are cheaper (a partial stand-still), so the
+#: periodic inspection reaches shorter intervals, and may start only once the pinion has run a while (the
+#: Weibull initiation hazard grows with the age).
+V1_PARAM_GRIDS = {
+    "fleet_condition": _grid(feature=("residual_rms",), threshold=(1.03, 1.05, 1.1, 1.2), smoothing=(1.0, 0.5),
+                             depth_threshold=(0.0,), derate_threshold=(1.02, INF), age_hours=(300, INF),
+                             inspect_every=(6, 12, 24, 48, INF), inspect_from_age=(0.0, 100.0)),
 }
 POLICIES = (FleetRunToFailure, FleetAgeReplacement, FleetCondition, FleetTrueState)
 

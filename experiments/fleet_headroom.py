@@ -1,7 +1,12 @@
-"""Headroom of ``gearbench/GearFleet-v0``: references, tuned heuristics, learned policies -> docs/policies/fleet.md.
+"""Headroom of ``gearbench/GearFleet-v0`` / ``-v1``: references, tuned heuristics, learned policies -> docs/policies/.
 
-    nice -n 10 python experiments/fleet_headroom.py [--tune 100] [--eval 200] [--train fleet_cem]
-                                                    [--train-s 180] [--models gearbench/data/models]
+    nice -n 10 python experiments/fleet_headroom.py [--env-id gearbench/GearFleet-v1] [--tune 100] [--eval 200]
+                                                    [--train fleet_cem] [--train-s 180] [--models DIR]
+
+``--env-id``: v0 (default; ``docs/policies/fleet.md``, models in ``gearbench/data/models``) or v1 (its defaults,
+:data:`gearbench.envs.fleet.V1_DEFAULTS`; ``docs/policies/fleet_v1.md``, models in ``gearbench/data/models/v1``,
+the heuristic grids of :data:`baselines.fleet_policies.V1_PARAM_GRIDS`).  ``--env NAME=JSON`` overrides
+parameters on top.
 
 Protocol (:mod:`gearbench.envs.fleet_evaluation`): every policy's parameters by grid search on ``--tune``
 tuning episodes (tuning bank; the belief-state reference also learns its feature likelihoods there); the
@@ -31,12 +36,15 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import baselines.policies  # noqa: E402,F401  (registers the fleet policies)
-from gearbench.envs import FLEET_ENV_ID  # noqa: E402
+from baselines.fleet_policies import V1_PARAM_GRIDS  # noqa: E402
+from gearbench.envs import FLEET_ENV_ID, FLEET_V1_ENV_ID  # noqa: E402
 from gearbench.envs import fleet_evaluation as fe  # noqa: E402
 from gearbench.envs import policies as registry  # noqa: E402
+from gearbench.envs.fleet import V1_DEFAULTS  # noqa: E402
 
 log = logging.getLogger("fleet_headroom")
-OUT = Path("docs/policies/fleet.md")
+OUT = {FLEET_ENV_ID: "docs/policies/fleet.md", FLEET_V1_ENV_ID: "docs/policies/fleet_v1.md"}
+MODELS = {FLEET_ENV_ID: "gearbench/data/models", FLEET_V1_ENV_ID: "gearbench/data/models/v1"}
 
 
 def _fmt(p: dict) -> str:
@@ -53,17 +61,24 @@ def main(argv=None) -> int:
     ap.add_argument("--eval", type=int, default=200)
     ap.add_argument("--train", nargs="*", default=["fleet_cem"], help="learned policies to train")
     ap.add_argument("--train-s", type=float, default=180.0, help="CPU-seconds of training per policy")
-    ap.add_argument("--models", default="gearbench/data/models")
+    ap.add_argument("--env-id", default=FLEET_ENV_ID, choices=sorted(OUT))
+    ap.add_argument("--models", default=None, help="model folder (default: by --env-id)")
     ap.add_argument("--env", nargs="*", default=[], metavar="NAME=JSON",
                     help="environment parameters other than the defaults, e.g. pod_a50=1e-4")
-    ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--out", default=None)
     args = ap.parse_args(argv)
-    env = {}
+    args.models = args.models or MODELS[args.env_id]
+    args.out = args.out or OUT[args.env_id]
+    Path(args.models).mkdir(parents=True, exist_ok=True)
+    env = dict(V1_DEFAULTS) if args.env_id == FLEET_V1_ENV_ID else {}
+    overrides = {}
     for item in args.env:
         name, sep, value = item.partition("=")
         if not sep:
             ap.error(f"--env {item!r}: expected NAME=JSON")
-        env[name] = json.loads(value)
+        overrides[name] = json.loads(value)
+    env.update(overrides)
+    grids = V1_PARAM_GRIDS if args.env_id == FLEET_V1_ENV_ID else {}
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     t_start = time.process_time()
     tune_seeds = fe.tuning_seeds(args.tune)
@@ -78,7 +93,7 @@ def main(argv=None) -> int:
         entry = registry.get(name)
         if entry.model:
             continue
-        best, scores = fe.tune(entry, tune_vec, tune_seeds, build)
+        best, scores = fe.tune(entry, tune_vec, tune_seeds, build, grid=grids.get(name))
         tuned[name] = best
         tuning_cost[name] = min(s["mean_cost"] for s in scores)
         log.info("tuned %s: %s (%.3f, %d settings)", name, best, tuning_cost[name], len(scores))
@@ -97,7 +112,7 @@ def main(argv=None) -> int:
         if name not in args.train and not Path(path + ".npz").is_file():
             log.warning("%s: no model file %s.npz, not evaluated (train it with --train %s)", name, path, name)
             continue
-        pol = registry.build(name, model=path)
+        pol = registry.build(name, model=path).fit(tune_vec)
         tuned[name] = pol.params()
         tuning_cost[name] = score(pol)
         train_records[name] = pol.meta
@@ -108,7 +123,7 @@ def main(argv=None) -> int:
         vec = fe.make_vector(args.eval, bank, **env)
         for name, params in tuned.items():
             entry = registry.get(name)
-            pol = (registry.build(name, model=str(Path(args.models) / name)) if entry.model
+            pol = (registry.build(name, model=str(Path(args.models) / name)).fit(tune_vec) if entry.model
                    else build(name, params))
             results[name].append(fe.rollout(pol, vec, seeds))
         log.info("evaluated bank %d", bank)
@@ -131,22 +146,28 @@ def main(argv=None) -> int:
     cmd = " ".join(["python experiments/fleet_headroom.py", *given])
     lines = [f"<!-- generated by `{cmd}`; simulator_version={SIMULATOR_VERSION} -->",
              "",
-             f"`{FLEET_ENV_ID}` with {'its defaults' if not env else 'the defaults but ' + json.dumps(env)} "
+             f"`{args.env_id}` with {'its defaults' if not overrides else 'the defaults but ' + json.dumps(overrides)} "
              f"({hours.n_units} gearboxes, crew {hours.crew_size}, "
              f"{hours.spares} spare, lead time {hours.lead_time} steps of {hours.step_hours:g} h, horizon "
              f"{fleet_hours:g} h).  Parameters tuned on {args.tune} tuning episodes (bank "
              f"{fe.TUNING_BANK}); evaluation on banks {', '.join(map(str, fe.EVALUATION_BANKS))}, {args.eval} "
              "episodes each (own seeds, common random numbers across policies); ± is one standard error "
              "including the between-bank variance.  Cost per episode in cost units.", "",
+             "Lost production: the cost of the hours not run at full load (stand-stills for inspections and "
+             "replacements, down units waiting, derating), i.e. the cost less the event costs; down: unit-steps "
+             "broken and waiting for the crew or a spare.", "",
              "| policy | kind | tuned parameters | tuning cost | cost per episode | failures | replacements | "
-             "inspections |", "|---|---|---|---|---|---|---|---|"]
+             "inspections | lost production | down |", "|---|---|---|---|---|---|---|---|---|---|"]
     for n in sorted(tuned, key=lambda n: fe.banked_mean_se(cost[n])[0]):
         m, se = fe.banked_mean_se(cost[n])
         fail = np.mean([r["failures"].mean() for r in results[n]])
         repl = np.mean([r["replacements"].mean() for r in results[n]])
         insp = np.mean([r["inspections"].mean() for r in results[n]])
+        mm = tune_vec.model
+        lost = m - fail * mm.cost_failure - repl * mm.cost_replacement - insp * mm.cost_inspection
+        down = np.mean([r["down_steps"].mean() for r in results[n]])
         lines.append(f"| {n} | {kinds[n]} | {_fmt(tuned[n])} | {tuning_cost[n]:.2f} | {m:.2f} ± {se:.2f} | "
-                     f"{fail:.2f} | {repl:.2f} | {insp:.2f} |")
+                     f"{fail:.2f} | {repl:.2f} | {insp:.2f} | {lost:.2f} | {down:.1f} |")
     lines += ["", f"Best heuristic (lowest tuning cost): `{best_h}`.", "",
               "| comparison | paired difference (cost) | relative | difference / SE |", "|---|---|---|---|"]
     verdicts = []
@@ -168,9 +189,10 @@ def main(argv=None) -> int:
     for name, rec in train_records.items():
         if "history" in rec:
             hist = ", ".join(f"{h['tuning_cost']:.1f}" for h in rec["history"])
-            lines += ["", f"`{name}`: cross-entropy method, {rec['iterations']} iterations ({rec['total_timesteps']} "
-                      f"environment steps) in {rec['train_cpu_s']} CPU-s ({rec['train_wall_s']} s wall); tuning cost "
-                      f"of the iteration means: {hist}; selected: "
+            what = "on belief features, " if "filter" in rec else ""
+            lines += ["", f"`{name}`: {what}cross-entropy method, {rec['iterations']} iterations "
+                      f"({rec['total_timesteps']} environment steps) in {rec['train_cpu_s']} CPU-s "
+                      f"({rec['train_wall_s']} s wall); tuning cost of the iteration means: {hist}; selected: "
                       f"iteration {rec['selected']}."]
         elif "checkpoints" in rec:
             cps = "; ".join(f"{c['timesteps']} steps: {c['tuning_cost']:.2f}" for c in rec["checkpoints"])

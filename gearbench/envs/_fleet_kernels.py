@@ -328,7 +328,7 @@ def _step_one(e, actions, fstate, istate, timers, tstep, keys, par, cph, action_
             fstate[e, u, 7] = depth if hit else 0.0
             fstate[e, u, 6] = 0.0
             run_hours = hours - par[_INSPECTION_HOURS]
-            if run_hours <= 0.0:  # the inspection takes the whole step
+            if run_hours <= 0.0 or hit:  # the inspection takes the whole step, or a find keeps the unit stopped
                 cost += par[_COST_INSPECTION] + par[_PRICE_PER_HOUR] * hours
                 continue
             cost += par[_COST_INSPECTION]

@@ -397,7 +397,7 @@ class GearFleetEnv(gym.Env):
                 self._insp[u], self._found[u] = (1 if hit else 0), (depth if hit else 0.0)
                 self._since_insp[u] = 0.0
                 run_hours = hours - m.inspection_hours
-                if run_hours <= 0.0:  # the inspection takes the whole step
+                if run_hours <= 0.0 or hit:  # the inspection takes the whole step, or a find keeps it stopped
                     cost += m.cost_inspection + price * hours
                     continue
                 cost += m.cost_inspection
@@ -421,37 +421,39 @@ class GearFleetEnv(gym.Env):
 
 
 #: Defaults of ``gearbench/GearFleet-v1`` that differ from ``GearFleet-v0`` (see :class:`GearFleetV1Env`).
-V1_DEFAULTS = {"pod_a50": 0.15e-3}
+V1_DEFAULTS = {"pod_a50": 0.15e-3, "inspection_hours": 0.5}
 
 
 class GearFleetV1Env(GearFleetEnv):
     """``gearbench/GearFleet-v1``: the ``GearFleet-v0`` fleet, inspected by eddy current (not magnetic particles).
 
     Same state, observation, action, transition, cost and horizon as ``GearFleet-v0`` (the module doc's MDP
-    table); the defaults that differ, each with its reason:
+    table) but for the inspection; the defaults that differ, each with its reason:
 
-    =============  ========  ========  ==========================================================================
-    parameter      v0        v1        reason
-    =============  ========  ========  ==========================================================================
-    ``pod_a50``    0.3 mm    0.15 mm   Depth found with probability 1/2.  The inspection of v1 is an eddy-current
-                                       scan of the root fillet instead of a magnetic-particle one: eddy current
-                                       responds to the crack's interruption of the induced current, not to a
-                                       particle indication that must be seen by eye, and its published PoD
-                                       curves for surface-breaking fatigue cracks in steel sit at a few tenths of
-                                       a millimetre of crack size for a90 (MIL-HDBK-1823A-style log-logistic
-                                       fits); with the same slope (``pod_beta`` = 0.3, a90/a50 = 9^0.3 = 1.9)
-                                       a50 = 0.15 mm puts a90 at 0.29 mm depth.  The same stand-still, crew and
-                                       cost as the v0 inspection (a probe scan of the fillet, as long as a
-                                       particle inspection).
-    =============  ========  ========  ==========================================================================
+    ====================  ========  ========  ===================================================================
+    parameter             v0        v1        reason
+    ====================  ========  ========  ===================================================================
+    ``pod_a50``           0.3 mm    0.15 mm   Depth found with probability 1/2.  An eddy-current scan of the
+                                              root fillet instead of a magnetic-particle inspection: the probe
+                                              reads the crack's interruption of the induced current instead of
+                                              a particle indication seen by eye, and the PoD curves published
+                                              for surface-breaking fatigue cracks in steel put its a90 at a few
+                                              tenths of a millimetre (log-logistic fits in the manner of
+                                              MIL-HDBK-1823A).  With the v0 slope (``pod_beta`` = 0.3,
+                                              a90/a50 = 9^0.3 = 1.9), a50 = 0.15 mm puts a90 at 0.29 mm.
+    ``inspection_hours``  2 h       0.5 h     Stand-still of an inspection (the whole step in v0).  A probe
+                                              scan of one pinion's fillets through the inspection cover needs
+                                              no magnetising, particle bath, UV reading and demagnetising: half
+                                              an hour of stand-still.  Nothing found: the unit runs the rest of
+                                              the step at full load; a find keeps it stopped for the step.
+    ====================  ========  ========  ===================================================================
 
-    What v1 does *not* change, and why (measured by ``python experiments/fleet_diagnosis.py``,
-    ``docs/policies/fleet_diagnosis.md``): a longer averaged diagnostic measurement would lower the feature
-    noise by √n but the vibration signature of a root crack is below the noise up to ~0.5 mm whatever n is
-    (the stiffness loss grows with about the fourth power of the depth), and from 0.6 mm a crack at full load
-    breaks within 2 steps; so a diagnostic-run action would be bought at its production cost for ~1 step of
-    warning.  The growth physics, the load levels (derating below the peaks' arrest depth), the crew, the
-    spare stock and its lead time stay those of v0.
+    What v1 does *not* change, and why (``python experiments/fleet_diagnosis.py``,
+    ``docs/policies/fleet_diagnosis.md``): a longer averaged diagnostic measurement lowers the feature noise
+    by √n, but the vibration signature of a root crack stays below the noise up to ~0.6 mm even for n = 64
+    records (the mesh-stiffness loss grows steeply with the depth), and from 0.6 mm a crack at full load
+    breaks within 2 steps; a diagnostic-run action would buy about one step of warning at its production cost.
+    The growth physics, the load levels, the crew, the spare stock and its lead time stay those of v0.
     """
 
     def __init__(self, render_mode=None, **params):

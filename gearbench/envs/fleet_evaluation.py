@@ -53,7 +53,7 @@ def rollout(policy, vec, seeds) -> dict:
     """Run one episode per seed on ``vec`` (num_envs = len(seeds)); per-episode costs and counts.
 
     Returns ``cost`` (E,) (cost units per episode), ``failures``, ``replacements``, ``inspections``,
-    ``unserved`` (E,) and the wall time.
+    ``unserved``, ``down_steps`` (E,) (unit-steps down after a step) and the wall time.
     """
     if vec.num_envs != len(seeds):
         raise ValueError(f"seeds has {len(seeds)} entries, expected num_envs = {vec.num_envs}")
@@ -62,21 +62,24 @@ def rollout(policy, vec, seeds) -> dict:
     t0 = time.perf_counter()
     obs, _ = vec.reset(seed=list(seeds))
     cost = np.zeros(vec.num_envs)
+    down = np.zeros(vec.num_envs)
     uses_state = getattr(policy, "uses_state", False)
     for _ in range(vec.model.horizon):
         a = policy.act_batch(obs, vec.depth.copy() if uses_state else None)
         obs, r, _, trunc, _ = vec.step(a)
         cost -= r
+        down += vec.down.sum(axis=1)
     if not trunc.all():
         raise RuntimeError("an episode did not end at the horizon")
     c = vec.counts
     return {"cost": cost, "failures": c[:, 0].copy(), "replacements": c[:, 1].copy(),
-            "inspections": c[:, 2].copy(), "unserved": c[:, 3].copy(), "wall_s": time.perf_counter() - t0}
+            "inspections": c[:, 2].copy(), "unserved": c[:, 3].copy(), "down_steps": down,
+            "wall_s": time.perf_counter() - t0}
 
 
-def tune(entry, vec, seeds, build) -> tuple[dict, list[dict]]:
-    """Grid search of ``entry.param_grid`` on ``seeds``: (best parameters, every (params, mean cost))."""
-    grid = entry.param_grid or [{}]
+def tune(entry, vec, seeds, build, grid=None) -> tuple[dict, list[dict]]:
+    """Grid search of ``grid`` (None: ``entry.param_grid``) on ``seeds``: (best parameters, every (params, cost))."""
+    grid = grid or entry.param_grid or [{}]
     scores = []
     for params in grid:
         res = rollout(build(entry.name, params), vec, seeds)

@@ -157,9 +157,9 @@ def allocate(act: np.ndarray, urgency: np.ndarray, find: np.ndarray, down: np.nd
     The environment serves down units first (one crew member and one spare each), then replacements, then
     inspections, each in unit order; a request it cannot serve runs the unit at the lowest load.  Here the
     replacements kept are the ``min(crew left, spares left)`` of highest ``urgency`` (the others run derated,
-    waiting); the inspections kept are the crew left's of highest ``find`` probability (the others run at full
-    load and ask again next step).  ``act`` (E, U) int, ``urgency``, ``find`` (E, U), ``down`` (E, U) bool,
-    ``on_hand`` (E,) spares on hand.
+    waiting); the inspections kept are the crew left's of highest ``find`` probability (the others run derated
+    and ask again next step, as the environment would run them).  ``act`` (E, U) int, ``urgency``, ``find``
+    (E, U), ``down`` (E, U) bool, ``on_hand`` (E,) spares on hand.
     """
     out = act.copy()
     n_down = down.sum(axis=1)
@@ -181,7 +181,7 @@ def allocate(act: np.ndarray, urgency: np.ndarray, find: np.ndarray, down: np.nd
         u = rank_i[:, j]
         want = act[rows, u] == INSPECT
         ok = want & (crew > 0)
-        out[rows[want & ~ok], u[want & ~ok]] = FULL
+        out[rows[want & ~ok], u[want & ~ok]] = DERATE
         crew = crew - ok
     return out
 
@@ -200,8 +200,11 @@ class FleetBeliefCoordinated(FleetBelief):
         act = super().decide(obs, depth)
         u = self.units(obs)
         down = u[:, :, self.f["down"]] > 0.5
-        return allocate(act, self.summary[:, :, 0], self.summary[:, :, 1], down,
-                        np.rint(obs[:, -3]).astype(np.int64), self.model.crew_size)
+        # spares at the step: those on hand plus the one whose timer ends now (the stock's timers count down
+        # at the start of the step; only the nearest arrival is observed, so with several spares due at once
+        # the others are not counted)
+        on_hand = np.rint(obs[:, -3]).astype(np.int64) + (np.rint(obs[:, -2]) == 1)
+        return allocate(act, self.summary[:, :, 0], self.summary[:, :, 1], down, on_hand, self.model.crew_size)
 
 
 def _build(m, lik, n_c: int, n_depths: int, lookahead: int) -> tuple:

@@ -25,7 +25,9 @@ observation    ``Box`` float32, ``n_units`` × (``len(features)`` + 7) + 3 value
                on hand (−), steps until the next spare arrives (0: none on order), step / horizon (−).
                ``observation_names`` lists them ("residual_rms_0", ..., "spares_on_hand", ...).
 action         ``MultiDiscrete([5] * n_units)``: 0 run at full load (largest of ``loads``), 1 run at the
-               second load, 2 run at the third (derate), 3 inspect (the unit stands still for the step),
+               second load, 2 run at the third (derate), 3 inspect (the unit stands still for
+               ``inspection_hours``, by default the whole step; when they are shorter and nothing is found it
+               runs the rest of the step at full load, a find keeps it stopped for the step),
                4 replace preventively (stands still; needs the crew and a spare).  The crew serves first
                the down units (corrective replacement, automatic), then replacements, then inspections, each
                in unit order; a request the crew or the stock cannot serve runs the unit at the lowest load
@@ -239,6 +241,8 @@ class GearFleetEnv(gym.Env):
         Units the crew can serve per step; base stock of spare pinions; re-order lead time (steps).
     pod_a50, pod_beta : float
         Log-logistic probability of detection (m, −).
+    inspection_hours : float or None
+        Stand-still of an inspection (h), in (0, ``step_hours``]; None: the whole step.
     growth, features, measurement, n_depths, n_draws, bank_seed, cache_dir, progress :
         Crack growth parameters, observed features and feature bank (see ``GearInspection-v0``).
     """

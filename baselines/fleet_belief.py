@@ -447,8 +447,12 @@ PARAM_GRID = _grid(replace_threshold=(0.1, 0.2, 0.35, 0.5), derate_threshold=(0.
 #: inspection request no longer takes the crew from a more urgent unit, so cheaper evidence can be asked for),
 #: and the breakage probability may look as far ahead as the spare lead time (24 steps: a find is then
 #: replaced at once instead of when its breakage is near).
-COORDINATED_GRID = _grid(replace_threshold=(0.2, 0.5), derate_threshold=(0.1, NEVER),
-                         inspect_threshold=(0.01, 0.02, 0.05), inspect_gap_hours=(8.0, 24.0), lookahead=(6, 24))
+COORDINATED_GRID = _grid(replace_threshold=(0.2, 0.35), derate_threshold=(0.1, NEVER),
+                         inspect_threshold=(0.02, 0.05), inspect_gap_hours=(8.0, 24.0), lookahead=(6, 24))
+#: Tuning grid of ``fleet_belief`` on ``GearFleet-v1``: its inspections cost a quarter of a v0 one's
+#: stand-still and find shallower cracks, so lower inspection thresholds and shorter gaps are in reach.
+V1_GRID = _grid(replace_threshold=(0.2, 0.35, 0.5), derate_threshold=(0.1, NEVER),
+                inspect_threshold=(0.01, 0.02, 0.05), inspect_gap_hours=(8.0, 24.0), lookahead=(6,))
 
 register("fleet_belief", FleetBelief, param_grid=PARAM_GRID, env=FLEET_ENV_ID, kind="reference",
          description="grid filter per gearbox on the features; acts on the posterior breakage probability")

@@ -5,8 +5,8 @@
 
 ``--env-id``: v0 (default; ``docs/policies/fleet.md``, models in ``gearbench/data/models``) or v1 (its defaults,
 :data:`gearbench.envs.fleet.V1_DEFAULTS`; ``docs/policies/fleet_v1.md``, models in ``gearbench/data/models/v1``,
-the heuristic grids of :data:`baselines.fleet_policies.V1_PARAM_GRIDS`).  ``--env NAME=JSON`` overrides
-parameters on top.
+the grids of :data:`baselines.fleet_policies.V1_PARAM_GRIDS` and :data:`baselines.fleet_belief.V1_GRID`).
+``--env NAME=JSON`` overrides parameters on top.
 
 Protocol (:mod:`gearbench.envs.fleet_evaluation`): every policy's parameters by grid search on ``--tune``
 tuning episodes (tuning bank; the belief-state reference also learns its feature likelihoods there); the
@@ -36,6 +36,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import baselines.policies  # noqa: E402,F401  (registers the fleet policies)
+from baselines.fleet_belief import V1_GRID as BELIEF_V1_GRID  # noqa: E402
 from baselines.fleet_policies import V1_PARAM_GRIDS  # noqa: E402
 from gearbench.envs import FLEET_ENV_ID, FLEET_V1_ENV_ID  # noqa: E402
 from gearbench.envs import fleet_evaluation as fe  # noqa: E402
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
             ap.error(f"--env {item!r}: expected NAME=JSON")
         overrides[name] = json.loads(value)
     env.update(overrides)
-    grids = V1_PARAM_GRIDS if args.env_id == FLEET_V1_ENV_ID else {}
+    grids = {**V1_PARAM_GRIDS, "fleet_belief": BELIEF_V1_GRID} if args.env_id == FLEET_V1_ENV_ID else {}
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     t_start = time.process_time()
     tune_seeds = fe.tuning_seeds(args.tune)

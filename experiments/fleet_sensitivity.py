@@ -4,8 +4,9 @@
                                                        [--pod-a50 0.3e-3 0.15e-3 0.1e-3] [--inspection-hours 2 0.5]
 
 For every (``pod_a50``, ``inspection_hours``) of the grid (v0 is (0.3 mm, 2 h), v1 (0.15 mm, 0.5 h); every
-other parameter at the common defaults): the heuristic family ``fleet_condition`` (the v1 grid,
-:data:`baselines.fleet_policies.V1_PARAM_GRIDS`, on every configuration), the two belief references
+other parameter at the common defaults): the heuristic family ``fleet_condition`` and the belief reference
+with their v1 grids on every configuration (:data:`baselines.fleet_policies.V1_PARAM_GRIDS`,
+:data:`baselines.fleet_belief.V1_GRID`), the two belief references
 (``fleet_belief``, ``fleet_belief_coordinated``) and the true-state bound, each tuned on ``--tune`` tuning
 episodes, evaluated on the three evaluation banks with ``--eval`` episodes each (the protocol of
 :mod:`gearbench.envs.fleet_evaluation`).  Reported: the best heuristic, the reference of the lower tuning
@@ -27,12 +28,14 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import baselines.policies  # noqa: E402,F401  (registers the fleet policies)
+from baselines.fleet_belief import V1_GRID as BELIEF_V1_GRID  # noqa: E402
 from baselines.fleet_policies import V1_PARAM_GRIDS  # noqa: E402
 from gearbench.envs import fleet_evaluation as fe  # noqa: E402
 from gearbench.envs import policies as registry  # noqa: E402
 
 log = logging.getLogger("fleet_sensitivity")
 POLICIES = ("fleet_condition", "fleet_belief", "fleet_belief_coordinated", "fleet_true_state")
+GRIDS = {**V1_PARAM_GRIDS, "fleet_belief": BELIEF_V1_GRID}
 
 
 def one(env: dict, n_tune: int, n_eval: int) -> dict:
@@ -45,7 +48,7 @@ def one(env: dict, n_tune: int, n_eval: int) -> dict:
 
     tuned, tcost = {}, {}
     for name in POLICIES:
-        best, scores = fe.tune(registry.get(name), tune_vec, seeds, build, grid=V1_PARAM_GRIDS.get(name))
+        best, scores = fe.tune(registry.get(name), tune_vec, seeds, build, grid=GRIDS.get(name))
         tuned[name], tcost[name] = best, min(s["mean_cost"] for s in scores)
     cost = {n: [] for n in POLICIES}
     for bank in fe.EVALUATION_BANKS:

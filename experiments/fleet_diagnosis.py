@@ -45,6 +45,12 @@ TUNED = {
            "fleet_condition": {"feature": "residual_rms", "threshold": 1.03, "smoothing": 0.5,
                                "depth_threshold": 0.0, "derate_threshold": INF, "age_hours": INF,
                                "inspect_every": INF}},
+    "v1": {"fleet_true_state": {"derate_depth": 0.2e-3, "replace_depth": 0.2e-3},
+           "fleet_belief": {"replace_threshold": 0.5, "derate_threshold": 2.0, "inspect_threshold": 0.05,
+                            "inspect_gap_hours": 8.0, "lookahead": 6},
+           "fleet_condition": {"feature": "residual_rms", "threshold": 1.05, "smoothing": 1.0,
+                               "depth_threshold": 0.0, "derate_threshold": INF, "age_hours": INF,
+                               "inspect_every": 24.0, "inspect_from_age": 100.0}},
 }
 DEPTHS_MM = (0.1, 0.2, 0.3, 0.6, 1.0)
 
@@ -157,8 +163,7 @@ def main(argv=None) -> int:
               "units waiting for the crew or a spare; the rest: derated running, unserved requests run at the "
               "lowest load, finds).", ""]
     lines += breakdown(args.episodes, TUNED["v0"], {}, "v0")
-    if "v1" in TUNED:
-        lines += ["", *breakdown(args.episodes, TUNED["v1"], dict(V1_DEFAULTS), "v1")]
+    lines += ["", *breakdown(args.episodes, TUNED["v1"], dict(V1_DEFAULTS), "v1")]
     lines.append("")
     Path(args.out).write_text("\n".join(lines))
     log.info("wrote %s", args.out)

@@ -29,7 +29,9 @@ bootstrap on the unbiased U-statistic variance, with three repetitions the refit
 
 Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" rate ≤ 0.05):
 
-1. coverage of the 95 % AUROC interval (between-gearbox estimator);
+1. coverage of the 95 % AUROC interval (between-gearbox estimator), at the true AUROC 0.75 and, for
+   a chance detector of the regime's unit sensitivity, at 0.5 (there the pair kernel is nearly
+   degenerate);
 2. coverage of the paired-difference interval of two detectors with equal true AUROC but different unit
    sensitivity (a = 0 against the regime's a; truth 0);
 3. coverage of the realised FPR and TPR intervals at the deployed 5 % and 1 % thresholds, calibration
@@ -187,6 +189,8 @@ def one_simulation(args) -> dict:
         reps.append(ur)
         per_rep.append(rp)
         marginal.append(not lo <= 0.5 <= hi)
+        if len(marginal) == 4:  # the fourth has the regime's unit sensitivity: its interval at the null
+            out["auroc at chance (0.5)"] = bool(lo <= 0.5 <= hi)
     res = verdicts.claims([str(k) for k in range(N_CHANCE)], points, np.column_stack(reps), 1,
                           verdicts.MARGINS["auroc"], df=n_units - 1, rep_points=np.column_stack(per_rep), seed=sim)
     out["_false_beats"] = any(v in ("better", "worse") for v in res["pairs"].values())

@@ -181,9 +181,10 @@ def test_calibration_study_small_coverage_and_family_wise_error():
     """Acceptance 1 at a small size (the full study: ``experiments/calibration_study.py``).  24 units, 40
     simulations, 200 resamples, the dominant unit-effect regime (the one where the old estimator failed):
     every interval covers its truth in ≥ 0.85 of simulations (0.95 less 2.9 binomial SEs of 0.034; achieved
-    0.925–1.000, the deployed rates from the linearised variance) and the family-wise rate of any false
+    0.925–1.000: AUROC, paired difference and the AUROC of a chance detector at 0.5 by the studentized
+    bootstrap, the deployed rates from the linearised variance) and the family-wise rate of any false
     "beats" among 22 chance detectors is ≤ 0.05 + 3 SEs = 0.15 (achieved 0.0), while one marginal interval
-    per detector excludes 0.5 somewhere in far more simulations (achieved 0.55, asserted ≥ 0.3); the old
+    per detector excludes 0.5 somewhere in far more simulations (achieved 0.78, asserted ≥ 0.3); the old
     all-pairs estimator misses the between-gearbox truth more often (achieved coverage 0.85, asserted
     ≤ 0.9), so the check can fail."""
     study = _study()
@@ -251,8 +252,8 @@ def test_max_t_band_holds_the_refit_variance():
 def test_calibration_study_refit_regime_family_wise_error():
     """Acceptance 1, refit regime at a small size (48 units, 30 simulations, 100 resamples): the family-wise
     rate of any false "beats" among 22 chance detectors is ≤ 0.05 + 3 binomial SEs (0.040) = 0.17 (achieved
-    0.025 with 40 simulations) with the refit component in the band, and far higher without it (achieved
-    0.475, asserted ≥ 0.25), so the check can fail."""
+    0.067) with the refit component in the band, and far higher without it (achieved 0.53, asserted
+    ≥ 0.25), so the check can fail; AUROC and paired-difference coverage ≥ 0.85 (achieved 1.0 and 0.97)."""
     cell = _study().run_cell(48, "refit", sims=30, n_boot=100)
     assert cell["_false_beats"] <= 0.17
     assert cell["_false_beats_units_only"] >= 0.25

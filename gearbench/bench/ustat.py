@@ -30,7 +30,12 @@ in every resample (unit multiplicities c, copies of a unit being distinct units 
 as in the statistic) ``θ̂*`` and ``V*`` are computed by the same formulas under the weights, and the
 quantiles ``q`` of ``T* = (θ̂* − θ̂)/√V*`` give ``[θ̂ − q_{1−α/2}√V, θ̂ − q_{α/2}√V]``.  It follows
 the skewness of the AUROC where a few gearboxes dominate (there ``θ̂`` and ``√V`` are correlated,
-+0.5 in the study, and the symmetric t interval missed low).  With repetitions the refit component
++0.5 in the study, and the symmetric t interval missed low).  Its critical values are never smaller
+than Student's t at the Satterthwaite degrees of freedom (``n − 1`` for the units, ``R − 1`` for the
+refits): for a detector whose scores move with the gearbox but not with the crack (AUROC ≈ 0.5) the
+symmetrised kernel ``(h_ij + h_ji)/2`` is nearly constant, the U-statistic nearly degenerate, and the
+bootstrap-t alone, whose resampled kernel is not degenerate, covered 0.84 at 24 units
+(Arcones & Giné 1992 on the bootstrap of degenerate U-statistics).  With repetitions the refit component
 ``V_r = s²_r / R`` (:mod:`gearbench.bench.refit`) enters the pivot as a normal deviation of variance
 ``V_r`` and its estimate as ``V_r·χ²_{R−1}/(R − 1)``:
 ``T* = (θ̂* − θ̂ + e*) / √(V* + V_r χ*²/(R − 1))``, the interval ``θ̂ − q·√(V + V_r)``.
@@ -144,6 +149,17 @@ class PairStatistic:
             return point, math.nan, math.nan, rep_points, V, vr
         T = dev[ok] / np.sqrt(est[ok])
         q_lo, q_hi = np.quantile(T, [alpha / 2, 1 - alpha / 2])
+        # Student's t floor (Satterthwaite df of the unit and refit parts): where the symmetrised kernel is
+        # nearly constant (a detector whose scores move with the unit, not with the crack: AUROC ≈ 0.5) the
+        # U-statistic is nearly degenerate, the resamples' kernel is not, and the bootstrap-t tails are too
+        # light (Arcones & Giné 1992): 0.84 coverage at 24 units in the study without the floor
+        from scipy.stats import t as student
+
+        Vp = max(V, 0.0)
+        den = Vp * Vp / max(self.n_units - 1, 1) + (vr * vr / (R - 1) if R > 1 else 0.0)
+        df = (Vp + vr) ** 2 / den if den > 0 else max(self.n_units - 1, 1)
+        q_t = float(student.isf(alpha / 2, df))
+        q_lo, q_hi = min(q_lo, -q_t), max(q_hi, q_t)
         if V <= 0:  # the unbiased estimate fell below zero (few units): the bootstrap variance instead
             V = float(np.var(pb[np.isfinite(pb)], ddof=1))
         se = math.sqrt(V + vr)

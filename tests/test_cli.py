@@ -315,8 +315,11 @@ def test_ctrl_c_stops_with_a_short_message_and_130(tmp_path):
     """SIGINT once the study is simulating (its first debug line "simulated N cases", after every import,
     seconds before the end): exit 130, one line, nothing half-written."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # a test run started in the background (``pytest &``) inherits SIGINT ignored, and a Python started
+    # with SIGINT ignored keeps ignoring it: the child gets the default disposition back
     p = subprocess.Popen([sys.executable, "-m", "gearbench", "-vv", "reproduce", "paper2", "--out", str(tmp_path)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _read_until(p.stderr, r"DEBUG gearbench\.dynamics\.simulate: simulated \d+ cases", timeout=300)
         assert p.poll() is None, "the study ended before it could be interrupted"

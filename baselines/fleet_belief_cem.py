@@ -48,7 +48,7 @@ class BeliefInputs:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         m, b = self.m, self.belief
-        b.act_batch(obs)  # advances the filter; its own decision is not used
+        self.action = b.act_batch(obs)  # advances the filter; its own decision (the reference's) is kept aside
         s = b.summary
         u = b.units(obs)
         n = len(obs)

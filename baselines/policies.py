@@ -216,4 +216,4 @@ HEURISTICS = (RunToFailure, PeriodicReplacement, PeriodicInspection, FeatureThre
 for _cls in HEURISTICS:
     register(_cls.name, _cls, param_grid=PARAM_GRIDS.get(_cls.name), description=(_cls.__doc__ or "").split("\n")[0])
 
-from . import belief, fleet_belief, fleet_belief_cem, fleet_cem, fleet_policies, fleet_rl, rl  # noqa: E402,F401  (they register the belief-state references, the fleet policies and the learned policies)
+from . import belief, fleet_belief, fleet_belief_cem, fleet_belief_dagger, fleet_cem, fleet_policies, fleet_rl, rl  # noqa: E402,F401  (they register the belief-state references, the fleet policies and the learned policies)

@@ -1,7 +1,7 @@
 """Headroom of ``gearbench/GearFleet-v0`` / ``-v1``: references, tuned heuristics, learned policies -> docs/policies/.
 
     nice -n 10 python experiments/fleet_headroom.py [--env-id gearbench/GearFleet-v1] [--tune 100] [--eval 200]
-                                                    [--train fleet_cem] [--train-s 180] [--models DIR]
+                                                    [--train fleet_cem ...] [--train-s 180] [--models DIR]
 
 ``--env-id``: v0 (default; ``docs/policies/fleet.md``, models in ``gearbench/data/models``) or v1 (its defaults,
 :data:`gearbench.envs.fleet.V1_DEFAULTS`; ``docs/policies/fleet_v1.md``, models in ``gearbench/data/models/v1``,
@@ -188,7 +188,17 @@ def main(argv=None) -> int:
                             f"({-d['z']:+.1f} SE).")
     lines += [""] + [f"- {v}" for v in verdicts]
     for name, rec in train_records.items():
-        if "history" in rec:
+        if "teacher" in rec:
+            hist = "; ".join(f"{h['samples']} states, agreement {h['agreement_on_visited']:.4f}, tuning cost "
+                             f"{h['tuning_cost']:.2f}" for h in rec["history"])
+            teacher = ", ".join(f"{k}={v:g}" for k, v in rec["teacher"].items())
+            lines += ["", f"`{name}`: DAgger from `fleet_belief` ({teacher}) on belief features, a decision tree "
+                      f"(depth ≤ {rec['hyper']['max_depth']}) shared by the gearboxes, {rec['iterations']} iterations "
+                      f"({rec['total_timesteps']} environment steps) in {rec['train_cpu_s']} CPU-s "
+                      f"({rec['train_wall_s']} s wall); per iteration the aggregated labelled gearbox-states, the "
+                      f"previous tree's agreement with the teacher on the states it visited (iteration 0: the "
+                      f"teacher acts) and the new tree's tuning cost: {hist}; selected: iteration {rec['selected']}."]
+        elif "history" in rec:
             hist = ", ".join(f"{h['tuning_cost']:.1f}" for h in rec["history"])
             what = "on belief features, " if "filter" in rec else ""
             lines += ["", f"`{name}`: {what}cross-entropy method, {rec['iterations']} iterations "

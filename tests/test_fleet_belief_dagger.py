@@ -103,3 +103,28 @@ def test_dagger_bad_input_names_the_field(trained, kw):
         dg.Tree({k: v for k, v in arrays.items() if k != "threshold"})
     with pytest.raises(ValueError, match="model"):
         dg.FleetBeliefDAgger()
+
+
+def test_shipped_v1_tree_encodes_the_teachers_thresholds():
+    """The shipped GearFleet-v1 tree on hand-made inputs: the teacher's rule (:data:`TEACHER`: replace at a
+    breakage probability ≥ 0.5, inspect at a find probability ≥ 0.05 once 8 h have run since the last
+    inspection, else full load), at points well inside each region (a factor ≥ 2 from every threshold)."""
+    from pathlib import Path
+
+    import baselines
+
+    path = Path(baselines.__file__).parents[1] / "gearbench" / "data" / "models" / "v1" / "fleet_belief_dagger"
+    tree = dg.FleetBeliefDAgger(model=path).tree
+
+    def inputs(p_fail, p_find, since_inspection_h):
+        x = np.zeros(dg.N_INPUTS)
+        x[[0, 1]] = p_fail, p_find
+        x[[2, 3]] = np.log10([p_fail, p_find]) / 6.0
+        x[6] = since_inspection_h / 1000.0
+        x[[9, 12]] = 1.0
+        return x
+
+    cases = [((1e-4, 0.01, 100.0), 0), ((1e-3, 0.1, 100.0), INSPECT), ((1e-3, 0.1, 2.0), 0),
+             ((0.9, 0.95, 100.0), REPLACE), ((0.9, 0.95, 2.0), REPLACE), ((0.2, 0.6, 40.0), INSPECT)]
+    got = tree.predict(np.array([inputs(*c) for c, _ in cases]))
+    assert got.tolist() == [want for _, want in cases]

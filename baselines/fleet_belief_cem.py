@@ -69,7 +69,25 @@ class BeliefInputs:
         return out
 
 
-class FleetBeliefCEM(FleetPolicy):
+class OnBeliefFeatures(FleetPolicy):
+    """A fleet policy deciding on the belief filter's per-unit summary (:class:`BeliefInputs`) of ``self.belief``."""
+
+    def fit(self, env):
+        """The filter's feature likelihoods from the feature bank of ``env`` (the tuning bank)."""
+        self.belief.fit(env)
+        return self
+
+    def bind(self, env):
+        super().bind(env)
+        self.inputs = BeliefInputs(self.belief, self.model)
+        self.inputs.bind(env)
+        return self
+
+    def start(self, n_envs):
+        self.inputs.start(n_envs)
+
+
+class FleetBeliefCEM(OnBeliefFeatures):
     """Learned (on belief features) shared linear per-unit policy; model file of :func:`train` or weights ``W``.
 
     ``fit(tuning_env)`` learns the filter's feature likelihoods (as :class:`FleetBelief` does) before use.
@@ -89,20 +107,6 @@ class FleetBeliefCEM(FleetPolicy):
         self.W, self.meta = w, dict(meta or {})
         self.model_path = None if model is None else str(model)
         self.belief = FleetBelief(**FILTER)
-
-    def fit(self, env) -> FleetBeliefCEM:
-        """The filter's feature likelihoods from the feature bank of ``env`` (the tuning bank)."""
-        self.belief.fit(env)
-        return self
-
-    def bind(self, env):
-        super().bind(env)
-        self.inputs = BeliefInputs(self.belief, self.model)
-        self.inputs.bind(env)
-        return self
-
-    def start(self, n_envs):
-        self.inputs.start(n_envs)
 
     def decide(self, obs, depth):
         return (self.inputs(obs) @ self.W).argmax(axis=2).astype(np.int64)

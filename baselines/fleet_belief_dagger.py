@@ -33,9 +33,8 @@ from gearbench.envs.evaluation import TRAIN_SEED0
 from gearbench.envs.policies import register
 
 from .fleet_belief import FleetBelief
-from .fleet_belief_cem import FILTER, N_INPUTS, BeliefInputs
+from .fleet_belief_cem import FILTER, N_INPUTS, BeliefInputs, OnBeliefFeatures
 from .fleet_cem import N_ACTIONS
-from .fleet_policies import FleetPolicy
 
 #: The teacher: ``fleet_belief`` with its parameters tuned on the GearFleet-v1 tuning episodes.
 TEACHER = {"replace_threshold": 0.5, "derate_threshold": 2.0, "inspect_threshold": 0.05, "inspect_gap_hours": 8.0,
@@ -111,7 +110,7 @@ def _depth(left, right) -> int:
     return int(depth.max())
 
 
-class FleetBeliefDAgger(FleetPolicy):
+class FleetBeliefDAgger(OnBeliefFeatures):
     """Learned (DAgger from the belief reference) per-unit tree on belief inputs; model file of :func:`train`.
 
     ``fit(tuning_env)`` learns the filter's feature likelihoods (as :class:`FleetBelief` does) before use.
@@ -128,20 +127,6 @@ class FleetBeliefDAgger(FleetPolicy):
         self.tree, self.meta = tree, dict(meta or {})
         self.model_path = None if model is None else str(model)
         self.belief = FleetBelief(**TEACHER)
-
-    def fit(self, env) -> FleetBeliefDAgger:
-        """The filter's feature likelihoods from the feature bank of ``env`` (the tuning bank)."""
-        self.belief.fit(env)
-        return self
-
-    def bind(self, env):
-        super().bind(env)
-        self.inputs = BeliefInputs(self.belief, self.model)
-        self.inputs.bind(env)
-        return self
-
-    def start(self, n_envs):
-        self.inputs.start(n_envs)
 
     def decide(self, obs, depth):
         return self.tree.predict(self.inputs(obs)).astype(np.int64)

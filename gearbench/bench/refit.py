@@ -66,10 +66,19 @@ def components(rep_points, unit_reps, df_units: int):
         vu = np.var(U, axis=0, ddof=1) if U.shape[0] > 1 else np.zeros(P.shape[1])
         vr = np.var(P, axis=0, ddof=1) / R if R > 1 else np.zeros(P.shape[1])
         vr = np.where(np.isfinite(vr), vr, 0.0)
-        tot = vu + vr
-        den = vu * vu / df_units + (vr * vr / (R - 1) if R > 1 else 0.0)
-        df = np.where(den > 0, tot * tot / np.where(den > 0, den, 1.0), float(df_units))
+        df = satterthwaite_df(vu, vr, df_units, R)
     return point, vu, vr, df
+
+
+def satterthwaite_df(vu, vr, df_units, n_reps: int):
+    """Welch–Satterthwaite df of ``V_u + V_r``: ``(V_u + V_r)² / (V_u²/df_u + V_r²/(R − 1))`` (``df_u`` where 0/0).
+
+    Elementwise; ``df_units`` may be ``inf`` (the unit part taken as known), ``V_r`` is ignored for R = 1.
+    """
+    vu, vr = np.asarray(vu, dtype=float), np.asarray(vr, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        den = vu * vu / df_units + (vr * vr / (n_reps - 1) if n_reps > 1 else 0.0)
+        return np.where(den > 0, (vu + vr) ** 2 / np.where(den > 0, den, 1.0), float(df_units))
 
 
 def t_interval(rep_points, unit_reps, df_units: int, alpha: float = 0.05) -> tuple[float, float]:
@@ -101,8 +110,7 @@ def _t_from(point: float, vu: float, vr: float, df_units: int, n_reps: int, alph
     se = math.sqrt(vu + vr)
     if not math.isfinite(point) or not math.isfinite(se):
         return (math.nan, math.nan)
-    den = vu * vu / df_units + (vr * vr / (n_reps - 1) if n_reps > 1 else 0.0)
-    df = (vu + vr) ** 2 / den if den > 0 else float(df_units)
+    df = float(satterthwaite_df(vu, vr, df_units, n_reps))
     h = float(t.isf(alpha / 2, df)) * se
     return (point - h, point + h)
 

@@ -155,9 +155,9 @@ class PairStatistic:
         # light (Arcones & Giné 1992): 0.84 coverage at 24 units in the study without the floor
         from scipy.stats import t as student
 
-        Vp = max(V, 0.0)
-        den = Vp * Vp / max(self.n_units - 1, 1) + (vr * vr / (R - 1) if R > 1 else 0.0)
-        df = (Vp + vr) ** 2 / den if den > 0 else max(self.n_units - 1, 1)
+        from .refit import satterthwaite_df
+
+        df = float(satterthwaite_df(max(V, 0.0), vr, max(self.n_units - 1, 1), R))
         q_t = float(student.isf(alpha / 2, df))
         q_lo, q_hi = min(q_lo, -q_t), max(q_hi, q_t)
         if V <= 0:  # the unbiased estimate fell below zero (few units): the bootstrap variance instead

@@ -23,7 +23,7 @@ from gearbench.envs.policies import register
 
 from .fleet_belief import FleetBelief
 from .fleet_cem import DEFAULTS as CEM_DEFAULTS
-from .fleet_cem import N_ACTIONS, cross_entropy
+from .fleet_cem import N_ACTIONS, cross_entropy, load_weights
 from .fleet_policies import FleetPolicy
 
 N_INPUTS = 13
@@ -96,15 +96,10 @@ class FleetBeliefCEM(OnBeliefFeatures):
     name = "fleet_belief_cem"
 
     def __init__(self, model=None, weights: np.ndarray | None = None, meta: dict | None = None):
-        if weights is None:
-            arrays, meta = model_files.load(model)
-            if "W" not in arrays:
-                raise ValueError(f"model file {model!r} holds no weights 'W'")
-            weights = arrays["W"]
-        w = np.asarray(weights, dtype=float)
+        w, self.meta = load_weights(model, weights, meta)
         if w.shape != (N_INPUTS, N_ACTIONS):
             raise ValueError(f"weights have shape {w.shape}, expected ({N_INPUTS}, {N_ACTIONS})")
-        self.W, self.meta = w, dict(meta or {})
+        self.W = w
         self.model_path = None if model is None else str(model)
         self.belief = FleetBelief(**FILTER)
 

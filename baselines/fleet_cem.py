@@ -70,21 +70,26 @@ class UnitInputs(EwmaInputs):
         return out
 
 
+def load_weights(model, weights, meta) -> tuple[np.ndarray, dict]:
+    """``(W, meta)``: the given weights, else the array ``W`` of the model file ``model`` and its metadata."""
+    if weights is None:
+        arrays, meta = model_files.load(model)
+        if "W" not in arrays:
+            raise ValueError(f"model file {model!r} holds no weights 'W'")
+        weights = arrays["W"]
+    return np.asarray(weights, dtype=float), dict(meta or {})
+
+
 class FleetCEM(FleetPolicy):
     """Shared linear per-unit policy from a model file written by :func:`train` (or its weights ``W``)."""
 
     name = "fleet_cem"
 
     def __init__(self, model=None, weights: np.ndarray | None = None, meta: dict | None = None):
-        if weights is None:
-            arrays, meta = model_files.load(model)
-            if "W" not in arrays:
-                raise ValueError(f"model file {model!r} holds no weights 'W'")
-            weights = arrays["W"]
-        w = np.asarray(weights, dtype=float)
+        w, self.meta = load_weights(model, weights, meta)
         if w.ndim != 2 or w.shape[1] != N_ACTIONS:
             raise ValueError(f"weights have shape {w.shape}, expected (n_inputs, {N_ACTIONS})")
-        self.W, self.meta = w, dict(meta or {})
+        self.W = w
         self.model_path = None if model is None else str(model)
 
     def bind(self, env):

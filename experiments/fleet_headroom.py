@@ -38,6 +38,7 @@ import numpy as np  # noqa: E402
 import baselines.policies  # noqa: E402,F401  (registers the fleet policies)
 from baselines.fleet_belief import V1_GRID as BELIEF_V1_GRID  # noqa: E402
 from baselines.fleet_policies import V1_PARAM_GRIDS  # noqa: E402
+from gearbench._io import write_text  # noqa: E402
 from gearbench.envs import FLEET_ENV_ID, FLEET_V1_ENV_ID  # noqa: E402
 from gearbench.envs import fleet_evaluation as fe  # noqa: E402
 from gearbench.envs import policies as registry  # noqa: E402
@@ -212,7 +213,7 @@ def main(argv=None) -> int:
             lines += ["", f"`{name}`: PPO, {rec.get('total_timesteps')} environment steps in {took}; tuning cost of "
                       f"its checkpoints ({cps}); selected: {rec.get('selected')} steps."]
     lines += ["", f"Script CPU time: {time.process_time() - t_start:.0f} s.", ""]
-    Path(args.out).write_text("\n".join(lines))
+    write_text(args.out, "\n".join(lines))  # atomic
     log.info("wrote %s", args.out)
     return 0
 

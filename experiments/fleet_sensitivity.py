@@ -25,11 +25,11 @@ import argparse  # noqa: E402
 import logging  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import baselines.policies  # noqa: E402,F401  (registers the fleet policies)
 from baselines.fleet_belief import V1_GRID as BELIEF_V1_GRID  # noqa: E402
 from baselines.fleet_policies import V1_PARAM_GRIDS  # noqa: E402
+from gearbench._io import write_text  # noqa: E402
 from gearbench.envs import fleet_evaluation as fe  # noqa: E402
 from gearbench.envs import policies as registry  # noqa: E402
 
@@ -98,7 +98,7 @@ def main(argv=None) -> int:
                          f"{100 * b['relative']:+.1f} % |")
             log.info("%s", lines[-1])
     lines += ["", f"Script CPU time: {time.process_time() - t0:.0f} s.", ""]
-    Path(args.out).write_text("\n".join(lines))
+    write_text(args.out, "\n".join(lines))  # atomic
     log.info("wrote %s", args.out)
     return 0
 

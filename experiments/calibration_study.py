@@ -24,8 +24,9 @@ the calibration error is inside the target.  Every simulation runs the real prot
 interval code (:func:`gearbench.bench.refit.score_interval`, :func:`gearbench.bench.verdicts.claims`,
 the same calls :mod:`gearbench.bench.analysis` makes): AUROC and differences by the studentized unit
 bootstrap on the unbiased U-statistic variance, with three repetitions the refit component in the pivot
-(:mod:`gearbench.bench.ustat`), deployed rates by the linearised variance over test and calibration units
-(:meth:`gearbench.bench.deployed.DeployedRate.influence`) on the logit scale.
+(:mod:`gearbench.bench.ustat`), deployed rates by the fold-block bootstrap over test and calibration units
+(:meth:`gearbench.bench.deployed.DeployedRate.unit_variance`; with three repetitions its between-repetition
+covariance plus the refit component) on the logit scale.
 
 Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" rate ≤ 0.05):
 
@@ -166,7 +167,7 @@ def one_simulation(args) -> dict:
     stat_0 = metrics.BetweenUnitAUROC(y, s0, fold, col, n_units, rep)
     d_truth = auc_truth - float(norm.cdf(mu_for(0.0) / math.sqrt(2)))
     covered(stat_a - stat_0, d_truth, "paired difference")
-    # 3. deployed rates, calibration units' uncertainty included (intervals: DeployedRate.influence, refit component)
+    # 3. deployed rates, calibration units' uncertainty included (DeployedRate.unit_variance, refit component)
     cal = {}
     for r, (_, val) in enumerate(proto):
         for f, vu in val.items():

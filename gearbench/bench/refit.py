@@ -95,13 +95,15 @@ def logit_interval(point: float, vu: float, vr: float, df_units: int, n_reps: in
     it, so ``point ± t·se`` misses low; on the logit scale the interval is ``logit p̂ ± t·se/(p̂(1 − p̂))``,
     with ``p̂`` kept ½ row inside (0, 1) (``n_rows`` rows).
     """
+    from scipy.special import expit
+
     if not math.isfinite(point):
         return (math.nan, math.nan)
     eps = 0.5 / max(n_rows, 1)
     q = min(max(point, eps), 1 - eps)
     scale = q * (1 - q)
     lo, hi = _t_from(math.log(q / (1 - q)), vu / scale**2, vr / scale**2, df_units, n_reps, alpha)
-    return (float(1 / (1 + math.exp(-lo))), float(1 / (1 + math.exp(-hi))))
+    return (float(expit(lo)), float(expit(hi)))
 
 
 def _t_from(point: float, vu: float, vr: float, df_units: int, n_reps: int, alpha: float) -> tuple[float, float]:
@@ -129,9 +131,9 @@ def score_interval(statistic, counts: np.ndarray, n_reps: int, alpha: float = 0.
 
     n = counts.shape[1]
     ones = np.ones((1, n))
-    if hasattr(statistic, "influence"):  # a deployed rate: linearised unit variance, logit scale
-        rep_points, psi = statistic.influence()
-        vu = float(np.sum(psi.mean(axis=1) ** 2) * n / max(n - 1, 1))
+    if hasattr(statistic, "unit_variance"):  # a deployed rate: fold-block bootstrap variance, logit scale
+        rep_points = statistic.rep_points()
+        vu, _ = statistic.unit_variance(counts.shape[0])
         vr = float(np.var(rep_points, ddof=1) / n_reps) if n_reps > 1 else 0.0
         point = float(rep_points.mean())
         lo, hi = logit_interval(point, vu, vr, max(n - 1, 1), n_reps, alpha, statistic.n_rows)

@@ -1,0 +1,145 @@
+"""The fold-block bootstrap variance of a realised rate at the deployed threshold (DeployedRate.unit_variance).
+
+Oracles: a plain loop over resamples that concatenates the drawn units' recordings (the definition of the
+estimator), the linearised variance for the fallback, and the Monte Carlo variance of the rate over
+simulated benchmarks of known truth (``experiments/calibration_study.py``'s generator).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gearbench.bench import metrics, refit
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _study():
+    spec = importlib.util.spec_from_file_location("calibration_study", ROOT / "experiments" / "calibration_study.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _ring(n_units=10, n_folds=5, reps=2, seed=3):
+    """Scores of a ring protocol: unit u tested in fold (u + r) % K of repetition r, calibrating fold − 1."""
+    rng = np.random.default_rng(seed)
+    per_h, per_c = 6, 3
+    unit1 = np.repeat(np.arange(n_units), per_h + per_c)
+    y1 = np.tile(np.r_[np.zeros(per_h, bool), np.ones(per_c, bool)], n_units)
+    off = rng.normal(size=n_units)[unit1]
+    unit, y, rep, fold, s, cal = [], [], [], [], [], {}
+    for r in range(reps):
+        f_of = (np.arange(n_units) + r) % n_folds
+        sc = off + 1.5 * y1 + rng.normal(size=unit1.size)
+        cal_s = off + rng.normal(size=unit1.size)  # another model's scores of the same units
+        for f in range(n_folds):
+            m = (f_of[unit1] == (f + 1) % n_folds) & ~y1
+            cal[(r, f)] = (unit1[m], cal_s[m])
+        unit.append(unit1)
+        y.append(y1)
+        rep.append(np.full(unit1.size, r))
+        fold.append(f_of[unit1])
+        s.append(sc)
+    return (np.concatenate(unit), np.concatenate(y), np.concatenate(rep), np.concatenate(fold),
+            np.concatenate(s), cal)
+
+
+def _loop_variance(unit, y, rep, fold, s, cal, among, fpr, n_units, n_boot, seed):
+    """Plain loop: per resample and repetition, every calibration set's units re-drawn from all units."""
+    draw = np.random.default_rng([seed, n_units, 29]).random((n_boot, n_units))
+    reps = np.unique(rep)
+    Z = np.zeros((n_boot, reps.size))
+    for ri, r in enumerate(reps):
+        mr = (rep == r) & among
+        N = mr.sum()
+        cal_rows = {u: np.concatenate([cs[cu == u] for (rr, _), (cu, cs) in cal.items() if rr == r])
+                    for u in range(n_units)}
+        test_rows = {u: s[mr & (unit == u)] for u in range(n_units)}
+        present = np.array(sorted(u for u in range(n_units) if cal_rows[u].size or test_rows[u].size))
+        for (rr, h), (cu, _) in cal.items():
+            if rr != r:
+                continue
+            B = np.unique(cu)
+            g = int(np.unique(fold[(rep == r) & np.isin(unit, B)])[0])  # the fold these units are tested in
+            t_g = metrics.threshold_at_fpr(cal[(r, g)][1], fpr)
+            w_h = np.sum(mr & (fold == h)) / N
+            w_g = np.sum(mr & (fold == g)) / N
+            for b in range(n_boot):
+                drawn = present[np.minimum((draw[b, B] * present.size).astype(int), present.size - 1)]
+                q = metrics.threshold_at_fpr(np.concatenate([cal_rows[u] for u in drawn]), fpr)
+                pooled_q = np.mean(s[mr] > q)
+                mine = np.concatenate([test_rows[u] for u in drawn])
+                Z[b, ri] += w_h * pooled_q + w_g * (np.mean(mine > t_g) - np.mean(s[mr] > t_g))
+    C = np.atleast_2d(np.cov(Z, rowvar=False))
+    return C[0, 0] if reps.size == 1 else max(C[~np.eye(reps.size, dtype=bool)].mean(), 0.0)
+
+
+@pytest.mark.parametrize("reps", [1, 2])
+@pytest.mark.parametrize("healthy", [True, False])
+def test_fold_block_bootstrap_matches_the_plain_loop(reps, healthy):
+    unit, y, rep, fold, s, cal = _ring(reps=reps)
+    among = ~y if healthy else y
+    for fpr in (0.05, 0.2):
+        stat = metrics.DeployedRate(s, among, fold, unit, 10, cal, fpr, rep, healthy=healthy)
+        v, method = stat.unit_variance(n_boot=60, seed=4)
+        assert method == "fold-block bootstrap"
+        assert v == pytest.approx(_loop_variance(unit, y, rep, fold, s, cal, among, fpr, 10, 60, 4), rel=1e-9,
+                                  abs=1e-15)
+        assert v > 0
+        np.testing.assert_allclose(stat.rep_points(), stat.influence()[0])
+    with pytest.raises(ValueError, match="n_boot"):
+        stat.unit_variance(n_boot=1)
+
+
+def test_calibration_sets_that_are_no_ring_fall_back_to_the_linearised_variance():
+    unit, y, rep, fold, s, cal = _ring(reps=1)
+    # every fold calibrated on the same units (the calibration sets overlap): no ring of blocks
+    shared = cal[(0, 0)]
+    cal = dict.fromkeys(cal, shared)
+    stat = metrics.DeployedRate(s, ~y, fold, unit, 10, cal, 0.2, rep, healthy=True)
+    v, method = stat.unit_variance(n_boot=50)
+    _, psi = stat.influence()
+    assert method == "linearised"
+    assert v == pytest.approx(np.sum(psi.mean(axis=1) ** 2) * 10 / 9)
+
+
+def test_fold_block_bootstrap_has_the_variance_of_the_realised_rate():
+    """24 units, 5 folds, no unit effect, FPR at the deployed 5 % threshold: the mean estimated variance over
+    150 simulated benchmarks against the Monte Carlo mean squared error around the known truth
+    (``deployed_truth``, 20 000 calibration draws).  Asserted ratio in [0.7, 1.35] (achieved 1.00; the
+    Monte Carlo SE of the ratio is about 0.12); the linearised variance, which evaluates a unit's test role and
+    calibration role at two different thresholds where they nearly cancel, is far too large (achieved 2.07,
+    asserted ≥ 1.5), so the check can fail."""
+    cs = _study()
+    n_units, fpr, sims = 24, 0.05, 150
+    truth = cs.deployed_truth(0.0, cs.mu_for(0.0), n_units, 1, fpr)[0]
+    unit1, y1 = cs._layout(n_units)
+    proto = cs._protocol(n_units, 1)
+    fold = proto[0][0][unit1]
+    points, boot, lin = [], [], []
+    for sim in range(sims):
+        rng = np.random.default_rng([sim, 11])
+        s = cs._scores(rng, unit1, y1, 0.0, cs.mu_for(0.0), n_units)
+        cal = {(0, f): (unit1[np.isin(unit1, vu) & ~y1], s[np.isin(unit1, vu) & ~y1]) for f, vu in proto[0][1].items()}
+        stat = metrics.DeployedRate(s, ~y1, fold, unit1, n_units, cal, fpr, healthy=True)
+        points.append(stat.rep_points()[0])
+        boot.append(stat.unit_variance(200)[0])
+        _, psi = stat.influence()
+        lin.append(np.sum(psi[:, 0] ** 2) * n_units / (n_units - 1))
+    mse = np.mean((np.asarray(points) - truth) ** 2)
+    assert 0.7 <= np.mean(boot) / mse <= 1.35
+    assert np.mean(lin) / mse >= 1.5
+
+
+def test_logit_interval_of_a_rate_far_in_the_tail_is_finite():
+    """A huge variance on the logit scale used to overflow ``math.exp``; the interval is now (≈0, ≈1)."""
+    lo, hi = refit.logit_interval(0.01, 50.0, 0.0, 10, 1, 0.05, 100)
+    assert 0.0 <= lo < 0.01 < hi <= 1.0
+    assert math.isfinite(lo)
+    assert math.isfinite(hi)

@@ -25,8 +25,8 @@ interval code (:func:`gearbench.bench.refit.score_interval`, :func:`gearbench.be
 the same calls :mod:`gearbench.bench.analysis` makes): AUROC and differences by the studentized unit
 bootstrap on the unbiased U-statistic variance, with three repetitions the refit component in the pivot
 (:mod:`gearbench.bench.ustat`), deployed rates by the fold-block bootstrap over test and calibration units
-(:meth:`gearbench.bench.deployed.DeployedRate.unit_variance`; with three repetitions its between-repetition
-covariance plus the refit component) on the logit scale.
+(:meth:`gearbench.bench.deployed.DeployedRate.unit_variance`, the slot bootstrap; with three repetitions its
+between-repetition covariance plus the refit component) on the logit scale.
 
 Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" rate ≤ 0.05):
 
@@ -36,7 +36,8 @@ Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" r
 2. coverage of the paired-difference interval of two detectors with equal true AUROC but different unit
    sensitivity (a = 0 against the regime's a; truth 0);
 3. coverage of the realised FPR and TPR intervals at the deployed 5 % and 1 % thresholds, calibration
-   units' uncertainty included;
+   units' uncertainty included, for both calibration designs of the registry: the validation fold
+   (``val``, learned models) and every other fold (``train+val``, fixed indicators; columns marked so);
 4. family-wise rate of any false "beats" among 22 chance detectors (μ = 0, unit sensitivities cycling
    over 0, 1, 4 and the regime's a) under the simultaneous max-T band (``refit``: also the same band
    without the refit component, as the leaderboard had it).
@@ -67,6 +68,8 @@ N_HEALTHY, N_CRACKED = 24, 8  # recordings per unit (the leaderboard dataset has
 N_CHANCE = 22
 REFIT_SD = 0.1
 FPRS = (0.05, 0.01)
+#: calibration designs of the deployed thresholds (gearbench.bench.models.register: ``calibration``)
+DESIGNS = ("val", "train+val")
 
 
 def mu_for(a: float, auroc: float = TRUE_AUROC) -> float:
@@ -94,22 +97,32 @@ def _protocol(n_units: int, n_reps: int):
     return out
 
 
+def calibration_units(n_units: int, fold_of, val: dict, f: int, design: str):
+    """Units whose healthy recordings set fold f's threshold: its validation fold, or every other fold."""
+    if design == "val":
+        return val[f]
+    if design == "train+val":
+        return np.flatnonzero(fold_of != f)
+    raise ValueError(f"design = {design!r} is not one of ['val', 'train+val']")
+
+
 @cache
 def deployed_truth(a: float, mu: float, n_units: int, n_reps: int, fpr: float, draws: int = 20000,
-                   refit_sd: float = 0.0) -> tuple:
+                   refit_sd: float = 0.0, design: str = "val") -> tuple:
     """(FPR, TPR) expected of the deployed threshold on new units, weighted as the pooled estimate.
 
     With refits (signal μ_r ~ N(μ, τ²) per repetition) the TPR is also averaged over μ_r:
-    ``E Φ̄((t − μ_r)/s) = Φ̄((t − μ)/√(s² + τ²))``; healthy scores do not depend on μ.
+    ``E Φ̄((t − μ_r)/s) = Φ̄((t − μ)/√(s² + τ²))``; healthy scores do not depend on μ.  ``design``: the
+    calibration units of a fold (:func:`calibration_units`).
     """
-    rng = np.random.default_rng([int(1000 * a), int(1000 * mu), n_units, int(1e4 * fpr)])
+    rng = np.random.default_rng([int(1000 * a), int(1000 * mu), n_units, int(1e4 * fpr), len(design)])
     sd = math.sqrt(a * a + 1)
     sd_c = math.sqrt(a * a + 1 + refit_sd**2)
     cache = {}
     fp = tp = w = 0.0
     for fold_of, val in _protocol(n_units, n_reps):
-        for f, vu in val.items():
-            nv = vu.size
+        for f in val:
+            nv = calibration_units(n_units, fold_of, val, f, design).size
             if nv not in cache:
                 h = a * rng.standard_normal((draws, nv, 1)) + rng.standard_normal((draws, nv, N_HEALTHY))
                 h = np.sort(h.reshape(draws, -1), axis=1)
@@ -168,17 +181,18 @@ def one_simulation(args) -> dict:
     d_truth = auc_truth - float(norm.cdf(mu_for(0.0) / math.sqrt(2)))
     covered(stat_a - stat_0, d_truth, "paired difference")
     # 3. deployed rates, calibration units' uncertainty included (DeployedRate.unit_variance, refit component)
-    cal = {}
-    for r, (_, val) in enumerate(proto):
-        for f, vu in val.items():
-            m = (rep == r) & np.isin(unit, vu) & ~y
-            cal[(r, f)] = (col[m], s[m])
-    for fpr in FPRS:
-        fpr_t, tpr_t = deployed_truth(a, mu, n_units, n_reps, fpr, refit_sd=refit_sd)
-        tag = f"{fpr:.0%}"
-        covered(metrics.DeployedRate(s, ~y, fold, col, n_units, cal, fpr, rep, healthy=True), fpr_t,
-                f"FPR @ deployed {tag}")
-        covered(metrics.DeployedRate(s, y, fold, col, n_units, cal, fpr, rep), tpr_t, f"TPR @ deployed {tag}")
+    for design in DESIGNS:
+        cal = {}
+        for r, (fold_of, val) in enumerate(proto):
+            for f in val:
+                m = (rep == r) & np.isin(unit, calibration_units(n_units, fold_of, val, f, design)) & ~y
+                cal[(r, f)] = (col[m], s[m])
+        for fpr in FPRS:
+            fpr_t, tpr_t = deployed_truth(a, mu, n_units, n_reps, fpr, refit_sd=refit_sd, design=design)
+            tag = f"{fpr:.0%}" + ("" if design == "val" else f" ({design})")
+            covered(metrics.DeployedRate(s, ~y, fold, col, n_units, cal, fpr, rep, healthy=True), fpr_t,
+                    f"FPR @ deployed {tag}")
+            covered(metrics.DeployedRate(s, y, fold, col, n_units, cal, fpr, rep), tpr_t, f"TPR @ deployed {tag}")
     # 4. 22 chance detectors: any false "beats" under the simultaneous band
     sens = [(0.0, 1.0, 4.0, a)[k % 4] for k in range(N_CHANCE)]
     points, reps, per_rep, marginal = [], [], [], []
@@ -260,8 +274,8 @@ def markdown(table: dict, sims: int, n_boot: int, seconds: float) -> str:
         lines.append(f"| {n} | {r} | " + " | ".join("—" if t not in cell else f"{cell[t]:.3f}" for t in types) + " |")
     lines.append(f"\nCells of the checked interval types inside [0.93, 0.97]: {inside} of {len(checked)}; within two "
                  f"Monte Carlo SE of it ([{0.93 - 2 * se:.3f}, {0.97 + 2 * se:.3f}]): {consistent} of {len(checked)}.")
-    lines += ["", "Estimands of the deployed rates (expected realised rate of a threshold set on the fold's "
-              "validation units, on new gearboxes) and the healthy calibration recordings per fold: a 1 % "
+    lines += ["", "Estimands of the deployed rates with `val` calibration (expected realised rate of a threshold "
+              "set on the fold's validation units, on new gearboxes) and the healthy calibration recordings per fold: a 1 % "
               "target is attainable only as (k + 1)/(M + 1) in expectation with iid scores, k = ⌊0.01·M⌋.\n",
               "| units | regime | calibration recordings M | FPR @ 5 % | TPR @ 5 % | FPR @ 1 % | TPR @ 1 % |",
               "|---|---|---|---|---|---|---|"]

@@ -1,8 +1,8 @@
-"""The fold-block bootstrap variance of a realised rate at the deployed threshold (DeployedRate.unit_variance).
+"""The slot bootstrap variance of a realised rate at the deployed threshold (DeployedRate.unit_variance).
 
 Oracles: a plain loop over resamples that concatenates the drawn units' recordings (the definition of the
-estimator), the linearised variance for the fallback, and the Monte Carlo variance of the rate over
-simulated benchmarks of known truth (``experiments/calibration_study.py``'s generator).
+estimator) and the Monte Carlo variance of the rate over simulated benchmarks of known truth
+(``experiments/calibration_study.py``'s generator).
 """
 
 from __future__ import annotations
@@ -51,44 +51,56 @@ def _ring(n_units=10, n_folds=5, reps=2, seed=3):
 
 
 def _loop_variance(unit, y, rep, fold, s, cal, among, fpr, n_units, n_boot, seed):
-    """Plain loop: per resample and repetition, every calibration set's units re-drawn from all units."""
+    """Plain loop: per resample, every unit's slot filled by a unit drawn from all units; per fold the
+    threshold re-set from the drawn units of its calibration slots and the test part read from the drawn
+    units of its test slots, at the realised threshold where the calibration sets are disjoint (validation
+    folds), at the re-set one where they overlap (the procedure re-run)."""
     draw = np.random.default_rng([seed, n_units, 29]).random((n_boot, n_units))
     reps = np.unique(rep)
     Z = np.zeros((n_boot, reps.size))
     for ri, r in enumerate(reps):
         mr = (rep == r) & among
         N = mr.sum()
-        cal_rows = {u: np.concatenate([cs[cu == u] for (rr, _), (cu, cs) in cal.items() if rr == r])
-                    for u in range(n_units)}
+        keys = sorted(k for k in cal if k[0] == r)
+        cal_rows = {}
+        for k in keys:  # a unit's calibration scores: those of the first fold it calibrates
+            cu, cs = cal[k]
+            for u in np.unique(cu):
+                cal_rows.setdefault(int(u), cs[cu == u])
         test_rows = {u: s[mr & (unit == u)] for u in range(n_units)}
-        present = np.array(sorted(u for u in range(n_units) if cal_rows[u].size or test_rows[u].size))
-        for (rr, h), (cu, _) in cal.items():
-            if rr != r:
+        present = np.array(sorted(u for u in range(n_units) if u in cal_rows or test_rows[u].size))
+        sets = [set(np.unique(cal[k][0]).tolist()) for k in keys]
+        disjoint = sum(map(len, sets)) == len(set().union(*sets))
+        for (_, f) in keys:
+            tslots = np.unique(unit[mr & (fold == f)])
+            if not tslots.size:
                 continue
-            B = np.unique(cu)
-            g = int(np.unique(fold[(rep == r) & np.isin(unit, B)])[0])  # the fold these units are tested in
-            t_g = metrics.threshold_at_fpr(cal[(r, g)][1], fpr)
-            w_h = np.sum(mr & (fold == h)) / N
-            w_g = np.sum(mr & (fold == g)) / N
+            cslots = np.unique(cal[(r, f)][0])
+            t_f = metrics.threshold_at_fpr(cal[(r, f)][1], fpr)
+            w_f = np.sum(mr & (fold == f)) / N
             for b in range(n_boot):
-                drawn = present[np.minimum((draw[b, B] * present.size).astype(int), present.size - 1)]
-                q = metrics.threshold_at_fpr(np.concatenate([cal_rows[u] for u in drawn]), fpr)
-                pooled_q = np.mean(s[mr] > q)
-                mine = np.concatenate([test_rows[u] for u in drawn])
-                Z[b, ri] += w_h * pooled_q + w_g * (np.mean(mine > t_g) - np.mean(s[mr] > t_g))
+                pick = present[np.minimum((draw[b] * present.size).astype(int), present.size - 1)]
+                q = metrics.threshold_at_fpr(np.concatenate([cal_rows[int(u)] for u in pick[cslots]]), fpr)
+                mine = np.concatenate([test_rows[int(u)] for u in pick[tslots]])
+                tau = t_f if disjoint else q
+                Z[b, ri] += w_f * (np.mean(s[mr] > q) + np.mean(mine > tau) - np.mean(s[mr] > tau))
     C = np.atleast_2d(np.cov(Z, rowvar=False))
     return C[0, 0] if reps.size == 1 else max(C[~np.eye(reps.size, dtype=bool)].mean(), 0.0)
 
 
 @pytest.mark.parametrize("reps", [1, 2])
 @pytest.mark.parametrize("healthy", [True, False])
-def test_fold_block_bootstrap_matches_the_plain_loop(reps, healthy):
+@pytest.mark.parametrize("design", ["val", "train+val"])
+def test_slot_bootstrap_matches_the_plain_loop(reps, healthy, design):
     unit, y, rep, fold, s, cal = _ring(reps=reps)
+    if design == "train+val":  # every other fold calibrates (a fixed indicator: the test scores themselves)
+        cal = {(r, f): (unit[(rep == r) & (fold != f) & ~y], s[(rep == r) & (fold != f) & ~y])
+               for (r, f) in cal}
     among = ~y if healthy else y
     for fpr in (0.05, 0.2):
         stat = metrics.DeployedRate(s, among, fold, unit, 10, cal, fpr, rep, healthy=healthy)
         v, method = stat.unit_variance(n_boot=60, seed=4)
-        assert method == "fold-block bootstrap"
+        assert method == "slot bootstrap"
         assert v == pytest.approx(_loop_variance(unit, y, rep, fold, s, cal, among, fpr, 10, 60, 4), rel=1e-9,
                                   abs=1e-15)
         assert v > 0
@@ -97,19 +109,7 @@ def test_fold_block_bootstrap_matches_the_plain_loop(reps, healthy):
         stat.unit_variance(n_boot=1)
 
 
-def test_calibration_sets_that_are_no_ring_fall_back_to_the_linearised_variance():
-    unit, y, rep, fold, s, cal = _ring(reps=1)
-    # every fold calibrated on the same units (the calibration sets overlap): no ring of blocks
-    shared = cal[(0, 0)]
-    cal = dict.fromkeys(cal, shared)
-    stat = metrics.DeployedRate(s, ~y, fold, unit, 10, cal, 0.2, rep, healthy=True)
-    v, method = stat.unit_variance(n_boot=50)
-    _, psi = stat.influence()
-    assert method == "linearised"
-    assert v == pytest.approx(np.sum(psi.mean(axis=1) ** 2) * 10 / 9)
-
-
-def test_fold_block_bootstrap_has_the_variance_of_the_realised_rate():
+def test_slot_bootstrap_has_the_variance_of_the_realised_rate():
     """24 units, 5 folds, no unit effect, FPR at the deployed 5 % threshold: the mean estimated variance over
     150 simulated benchmarks against the Monte Carlo mean squared error around the known truth
     (``deployed_truth``, 20 000 calibration draws).  Asserted ratio in [0.7, 1.35] (achieved 1.00; the

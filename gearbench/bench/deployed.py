@@ -2,11 +2,11 @@
 
 :class:`DeployedRate` is a statistic of unit weights like those of :mod:`gearbench.bench.metrics` (the
 threshold of every fold re-set from the healthy calibration recordings of the drawn units).  Its interval
-uses :meth:`DeployedRate.unit_variance`, the **fold-block bootstrap**: the realised rate is a sum of one
-term per fold of units (their test role in their own fold and their calibration role for the fold they
-validate), the terms are uncorrelated, and each term's variance is the bootstrap variance of the same
-term with the fold's units drawn from *all* the task's units.  The linearised variance
-(:meth:`DeployedRate.influence`) is the fallback where the calibration sets do not form that ring.
+uses :meth:`DeployedRate.unit_variance`, the **slot bootstrap**: every unit's place in the protocol (its
+test fold, the folds it calibrates) is filled by a unit drawn from *all* the task's units, each fold's
+threshold is re-set from its drawn calibration units and its test part read at the realised threshold,
+so a unit's test and calibration roles are evaluated together.  :meth:`DeployedRate.influence` keeps the
+earlier linearised variance, for comparison.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ class DeployedRate:
         The rows ``among`` are healthy (an FPR): the threshold moves their rate one for one with the
         calibration rate (ROC slope 1 in :meth:`influence`); otherwise the slope is estimated.
 
-    Intervals use :meth:`unit_variance` (the fold-block bootstrap), not the resamples of ``__call__``: a
+    Intervals use :meth:`unit_variance` (the slot bootstrap), not the resamples of ``__call__``: a
     threshold re-set on a resample of one fold's few calibration units is biased low (a resample holds
     fewer distinct units, so an upper quantile of unit-dominated scores drops) and a resample's
     calibration size, hence the quantile's rank, varies, so percentile intervals of these resamples
@@ -123,7 +123,7 @@ class DeployedRate:
 
         ``Σ_u ψ_u² · n/(n − 1)`` is the (cluster-robust) variance of the rate over new test *and*
         calibration units (Woodruff 1952 / Francisco & Fuller 1991 for quantiles of clustered samples).
-        It is the fallback of :meth:`unit_variance`.  Its limits: a unit's two roles are evaluated at two
+        Superseded by :meth:`unit_variance` for intervals.  Its limits: a unit's two roles are evaluated at two
         different thresholds, so where they nearly cancel (false-alarm rates) the variance is too large;
         where the unit effect dominates, a 1 % threshold of a few calibration units sits in the largest
         unit offsets, an extreme-value variance the observed units under-represent; and the ROC slope is
@@ -162,105 +162,112 @@ class DeployedRate:
     def unit_variance(self, n_boot: int = 1000, seed: int = 0) -> tuple[float, str]:
         """``(V_u, method)``: the unit component of the variance of the rate (mean over repetitions).
 
-        **Fold-block bootstrap** (``method = "fold-block bootstrap"``).  In one repetition the rate is
-        ``F̂ − θ = Σ_b Z_b`` over blocks *b* of units that are the calibration set of one fold *h* (the
-        fold they validate) and the test set of another, *g*:
+        **Slot bootstrap** (``method = "slot bootstrap"``).  In one repetition the rate is
 
-            Z_b = w_g·[H_b(t_g) − F(t_g)] + w_h·[F(Q_b) − E F(Q)],   w = (rows of the fold) / (rows of all folds),
+            F̂ − θ = Σ_f w_f·[H_f(t_f) − F(t_f)] + Σ_f w_f·[F(t_f) − E F(t_f)],   w_f = N_f / N,
 
-        ``H_b(t)`` the fraction of the block's test rows above ``t``, ``t_g`` fold g's threshold (set on
-        another block), ``F`` the population rate of test rows and ``Q_b`` the threshold the block's healthy
-        calibration recordings set.  The blocks are disjoint sets of independent units and
-        ``E[H_b(t_g) − F(t_g) | t_g] = 0``, so the ``Z_b`` are uncorrelated and ``Var F̂ = Σ_b Var Z_b``.
-        Each ``Var Z_b`` is a functional of the block's ``m_b`` units; its plug-in (bootstrap) estimate
-        draws ``m_b`` units with replacement from **all** units of the repetition (the empirical
-        population), holds ``t_g`` at its realised value, re-sets ``Q_b`` from the drawn units' calibration
-        recordings and reads ``F`` off the repetition's pooled test rows.  No linearisation: both roles
-        of a unit are evaluated together, at the thresholds they really move, which matters where they
-        nearly cancel (a unit with high healthy scores raises the false-alarm rate of its own fold and the
-        threshold of the fold it validates).  Unlike the resamples of :meth:`__call__` (a fold's own few
-        units with multiplicities) a block is drawn from all units, so an upper quantile is not biased
-        low by repeated units.  One draw of n units per resample fills every block of every repetition
-        (the block's units' slots), so the same resamples give the covariance between repetitions.
+        ``H_f(t)`` the fraction of fold f's test rows above ``t``, ``t_f`` its threshold (set on its
+        calibration units), ``F`` the population rate of test rows; the first sum is the test units'
+        noise at given thresholds, the second the calibration units' (through the thresholds).  A unit
+        enters both: as a test unit of its fold and as a calibration unit of the folds it calibrates
+        (the next fold's validation units, or every other fold for ``train+val`` calibration).  The
+        plug-in (bootstrap) estimate of the variance keeps that structure: every unit's *slot* is
+        filled, per resample, by a unit drawn with replacement from **all** units of the repetition
+        (the empirical population); a fold's threshold ``Q*_f`` is re-set from the drawn units of its
+        calibration slots, ``F̂(Q*_f)`` with ``F̂`` the repetition's pooled test rows, and its test part
+        is the drawn units of its test slots, ``H*_f(τ) − F̂(τ)``.  No linearisation: a unit's two roles
+        are evaluated together, at the thresholds they really move, which matters where they nearly
+        cancel (a unit with high healthy scores raises the false-alarm rate of its own fold and the
+        threshold of the folds it calibrates).  Unlike the resamples of :meth:`__call__` (a fold's own few
+        calibration units with multiplicities), a slot draws from all units, so an upper quantile of a few
+        calibration units is not biased low by repeated units.
 
-        One repetition: ``V_u = Var* Σ_b Z*_b``.  Several: ``V_u`` is the mean covariance between the
-        rates of two repetitions (the unit part of the nested model of :mod:`gearbench.bench.refit`,
-        floored at 0); the spread of the per-repetition rates (``V_r``) carries the partition and refit
-        noise, which a per-repetition variance would count a second time.
+        * Validation calibration (every unit calibrates one other fold): the rate is a sum of
+          uncorrelated terms of disjoint blocks (a fold's units in their test role and in their
+          calibration role; ``E[H_f(t_f) − F(t_f) | t_f] = 0`` with ``t_f`` set on another block), so the
+          test part is read at the realised ``τ = t_f`` and this is the plug-in bootstrap of
+          ``Var F̂ = Σ_b Var Z_b`` block by block.
+        * Overlapping calibration sets (``train+val``: every other fold calibrates): no independent
+          blocks, the thresholds of all folds move together, and the test part is read at the re-set
+          ``τ = Q*_f``: the procedure re-run on the slot resample.  A drawn unit's calibration scores are
+          those of the first fold it calibrates (``train+val`` serves only detectors whose scores do not
+          depend on the fit, so its scores are the same in every fold).
 
-        Fallback (``method = "linearised"``), where the calibration sets do not form that ring (a fold's
-        test units spread over several calibration sets, calibration sets that overlap, a fold calibrated
-        on its own test units): ``Σ_u ψ̄_u² · n/(n − 1)`` of :meth:`influence`, ψ̄ the mean over repetitions.
+        One repetition: ``V_u = Var* F̂*``.  Several: the same draws fill every repetition's slots, and
+        ``V_u`` is the mean covariance between the rates of two repetitions (the unit part of the nested
+        model of :mod:`gearbench.bench.refit`, floored at 0); the spread of the per-repetition rates
+        (``V_r``) carries the partition and refit noise, which a per-repetition variance would count a
+        second time.
         """
         n = self.n_units
         if n_boot < 2:
             raise ValueError(f"n_boot = {n_boot!r} is outside the allowed range [2, inf)")
-        blocks = self._blocks()
-        if blocks is None:
-            _, psi = self.influence()
-            return float(np.sum(psi.mean(axis=1) ** 2) * n / max(n - 1, 1)), "linearised"
         draw = np.random.default_rng([seed, n, 29]).random((n_boot, n))  # slot i of every resample
-        rows = np.arange(n_boot)[:, None]
+        rows = np.broadcast_to(np.arange(n_boot)[:, None], draw.shape)
         Z = np.zeros((n_boot, len(self.parts)))
-        for r, (parts, rep_blocks) in enumerate(zip(self.parts, blocks, strict=True)):
+        for r, parts in enumerate(self.parts):
             tcol = np.concatenate([p[2] for p in parts])
             ts = np.concatenate([p[3] for p in parts])
-            ccol = np.concatenate([p[0] for p in parts])
-            cs = np.concatenate([p[1] for p in parts])
-            o = np.argsort(cs, kind="stable")
-            ccol, cs = ccol[o], cs[o]
+            ccol, cs = self._unit_calibration(parts)
             pool = np.sort(ts)
             N = ts.size
 
             def rate(t, pool=pool, N=N):  # pooled test rows strictly above t
                 return 1.0 - np.searchsorted(pool, t, side="right") / N
             present = np.union1d(ccol, tcol)
-            for units, g, h in rep_blocks:
-                drawn = present[np.minimum((draw[:, units] * present.size).astype(int), present.size - 1)]
+            disjoint = self._disjoint_calibration(parts)
+            drawn = present[np.minimum((draw * present.size).astype(int), present.size - 1)]
+            for cal_col, cal_s, part_tcol, _ in parts:
+                if not part_tcol.size:
+                    continue
+                w_f = part_tcol.size / N
+                t_f = threshold_at_fpr(cal_s, self.fpr)
                 cnt = np.zeros((n_boot, n))
-                np.add.at(cnt, (np.broadcast_to(rows, drawn.shape), drawn), 1.0)
-                if h is not None:
-                    Z[:, r] += parts[h][2].size / N * rate(weighted_threshold(cs, cnt[:, ccol], self.fpr))
-                if g is not None:
-                    t_g = threshold_at_fpr(parts[g][1], self.fpr)
-                    w = cnt[:, tcol]
-                    den = w.sum(axis=1)
-                    frac = (w @ (ts > t_g).astype(float)) / np.where(den > 0, den, 1.0)
-                    Z[:, r] += parts[g][2].size / N * np.where(den > 0, frac - rate(t_g), 0.0)
+                slots = np.unique(cal_col)
+                np.add.at(cnt, (rows[:, : slots.size], drawn[:, slots]), 1.0)
+                q_star = weighted_threshold(cs, cnt[:, ccol], self.fpr)
+                Z[:, r] += w_f * rate(q_star)
+                if not disjoint:  # no independent blocks: the test part at the re-set threshold (the re-run)
+                    t_f = q_star
+                cnt[:] = 0.0
+                slots = np.unique(part_tcol)
+                np.add.at(cnt, (rows[:, : slots.size], drawn[:, slots]), 1.0)
+                w = cnt[:, tcol]
+                den = w.sum(axis=1)
+                hits = (w * (ts[None, :] > t_f[:, None])).sum(axis=1) if np.ndim(t_f) else w @ (ts > t_f).astype(float)
+                frac = hits / np.where(den > 0, den, 1.0)
+                Z[:, r] += w_f * np.where(den > 0, frac - rate(t_f), 0.0)
         C = np.atleast_2d(np.cov(Z, rowvar=False))
         if C.shape[0] == 1:
-            return float(C[0, 0]), "fold-block bootstrap"
-        return max(float(C[~np.eye(C.shape[0], dtype=bool)].mean()), 0.0), "fold-block bootstrap"
+            return float(C[0, 0]), "slot bootstrap"
+        return max(float(C[~np.eye(C.shape[0], dtype=bool)].mean()), 0.0), "slot bootstrap"
 
-    def _blocks(self):
-        """Per repetition ``[(units, g, h)]``, or None where the calibration sets are not a ring.
+    @staticmethod
+    def _disjoint_calibration(parts) -> bool:
+        """Whether every unit calibrates at most one fold, never its own (validation = another fold)."""
+        seen = set()
+        for ccol, _, tcol, _ in parts:
+            c = set(np.unique(ccol).tolist())
+            if c & seen or c & set(np.unique(tcol).tolist()):
+                return False
+            seen |= c
+        return True
 
-        A block's units are the test set of part g and the calibration set of part h (either None where the
-        block has one role only).
+    @staticmethod
+    def _unit_calibration(parts) -> tuple[np.ndarray, np.ndarray]:
+        """(unit columns, scores) sorted by score: every unit's healthy calibration recordings, once.
+
+        A unit's recordings are those of the first part whose calibration set holds it.
         """
-        out = []
-        for parts in self.parts:
-            owner = np.full(self.n_units, -1)
-            blocks = {}
-            for h, (ccol, _, _, _) in enumerate(parts):
-                B = np.unique(ccol)
-                if B.size == 0 or np.any(owner[B] >= 0):
-                    return None
-                owner[B] = h
-                blocks[h] = [B, None, h]
-            for g, (_, _, tcol, _) in enumerate(parts):
-                T = np.unique(tcol)
-                if T.size == 0:
-                    continue
-                o = np.unique(owner[T])
-                if o.size != 1 or o[0] == g or (o[0] >= 0 and blocks[int(o[0])][1] is not None):
-                    return None
-                if o[0] < 0:  # test units that calibrate no fold: a block of their own, test role only
-                    blocks[("test", g)] = [T, g, None]
-                else:
-                    blocks[int(o[0])][1] = g
-            out.append([tuple(b) for b in blocks.values()])
-        return out
+        seen, cols, scores = set(), [], []
+        for ccol, cs, _, _ in parts:
+            keep = np.array([c not in seen for c in ccol.tolist()], dtype=bool)
+            seen.update(np.unique(ccol).tolist())
+            cols.append(ccol[keep])
+            scores.append(cs[keep])
+        c, v = np.concatenate(cols), np.concatenate(scores)
+        o = np.argsort(v, kind="stable")
+        return c[o], v[o]
 
     @staticmethod
     def _deff_ratio(ccol, cs, p, n) -> float:

@@ -276,7 +276,8 @@ def markdown(table: dict, sims: int, n_boot: int, seconds: float) -> str:
                  f"Monte Carlo SE of it ([{0.93 - 2 * se:.3f}, {0.97 + 2 * se:.3f}]): {consistent} of {len(checked)}.")
     lines += ["", "Estimands of the deployed rates with `val` calibration (expected realised rate of a threshold "
               "set on the fold's validation units, on new gearboxes) and the healthy calibration recordings per "
-              "fold: a 1 % target is attainable only as (k + 1)/(M + 1) in expectation with iid scores, k = ⌊0.01·M⌋.\n",
+              "fold: a 1 % target is attainable only as (k + 1)/(M + 1) in expectation with iid scores, "
+              "k = ⌊0.01·M⌋.\n",
               "| units | regime | calibration recordings M | FPR @ 5 % | TPR @ 5 % | FPR @ 1 % | TPR @ 1 % |",
               "|---|---|---|---|---|---|---|"]
     for (n, r) in sorted(table):

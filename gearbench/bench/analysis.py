@@ -14,7 +14,7 @@ and computes, per task:
   (:mod:`gearbench.bench.ustat`, refit component in the pivot); the others by the percentile interval of
   the unit bootstrap (test units resampled) with one repetition; with several, the two-stage interval of
   :mod:`gearbench.bench.refit` (unit-bootstrap variance + between-repetition variance / R, Student's t
-  at the Satterthwaite degrees of freedom: refit variance); the deployed rates with the fold-block
+  at the Satterthwaite degrees of freedom: refit variance); the deployed rates with the slot
   bootstrap variance over test and calibration units (:meth:`~gearbench.bench.deployed.DeployedRate.unit_variance`)
   on the logit scale;
 * the controlled verdicts of :mod:`gearbench.bench.verdicts`: a simultaneous band over every pairwise

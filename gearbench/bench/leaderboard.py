@@ -114,8 +114,8 @@ def calibration_note(tr: TaskResult) -> str:
         if math.floor(a * lo) == 0:
             parts.append(f"the {a:.0%} threshold is the calibration maximum for {lo} recordings (attainable "
                          f"FPR ≥ 1/{lo + 1} = {1 / (lo + 1):.1%}, not {a:.0%})")
-    parts.append("calibration units' uncertainty inside the FPR/TPR intervals (fold-block bootstrap over test "
-                 "and calibration units)" if tr.calibration_resampled else
+    parts.append("calibration units' uncertainty inside the FPR/TPR intervals (slot bootstrap over test and "
+                 "calibration units)" if tr.calibration_resampled else
                  "thresholds held fixed in the FPR/TPR intervals (records without calibration scores)")
     return "; ".join(parts)
 
@@ -128,9 +128,9 @@ def to_markdown(board: Board, datasets: dict | None = None) -> str:
     out = [f"Intervals (95 %, over test units, {board.n_boot} unit-bootstrap resamples, pooled over folds; with "
            "several repetitions the refit variance between them included): AUROC between gearboxes (only pairs of "
            "recordings from different units) by the studentized unit bootstrap on its unbiased U-statistic "
-           "variance; FPR/TPR at the thresholds deployed from healthy validation recordings by the fold-block "
-           "bootstrap variance over test and calibration units (each fold's units drawn from all units, the "
-           "threshold re-set; logit scale); MAE and the earliest level by the percentile "
+           "variance; FPR/TPR at the thresholds deployed from healthy validation recordings by the slot "
+           "bootstrap variance over test and calibration units (every unit's place in the folds filled by a unit "
+           "drawn from all units, the thresholds re-set; logit scale); MAE and the earliest level by the percentile "
            "unit bootstrap.  `n` = test units / test recordings behind every interval.  The oracle column reads "
            "its threshold off the test ROC.  P(best): fraction of resamples in which the model has the best main "
            "score.\n"]

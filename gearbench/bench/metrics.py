@@ -49,7 +49,7 @@ two-stage bootstrap: units, then repetitions).  The point value weighs every rep
 Deployed rates (:class:`DeployedRate`): the threshold of every fold is re-set in each resample from
 the healthy calibration recordings of the drawn units (validation units are resampled as well as test
 units), so calibration error is inside the realised-FPR/TPR interval; the interval itself comes from
-the fold-block bootstrap of :meth:`DeployedRate.unit_variance` (each fold's units drawn from all units).
+the slot bootstrap of :meth:`DeployedRate.unit_variance` (every unit's place drawn from all units).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ the calibration error is inside the target.  Every simulation runs the real prot
 interval code (:func:`gearbench.bench.refit.score_interval`, :func:`gearbench.bench.verdicts.claims`,
 the same calls :mod:`gearbench.bench.analysis` makes): AUROC and differences by the studentized unit
 bootstrap on the unbiased U-statistic variance, with three repetitions the refit component in the pivot
-(:mod:`gearbench.bench.ustat`), deployed rates by the fold-block bootstrap over test and calibration units
+(:mod:`gearbench.bench.ustat`), deployed rates by the slot bootstrap over test and calibration units
 (:meth:`gearbench.bench.deployed.DeployedRate.unit_variance`, the slot bootstrap; with three repetitions its
 between-repetition covariance plus the refit component) on the logit scale.
 

@@ -131,7 +131,7 @@ def score_interval(statistic, counts: np.ndarray, n_reps: int, alpha: float = 0.
 
     n = counts.shape[1]
     ones = np.ones((1, n))
-    if hasattr(statistic, "unit_variance"):  # a deployed rate: fold-block bootstrap variance, logit scale
+    if hasattr(statistic, "unit_variance"):  # a deployed rate: slot bootstrap variance, logit scale
         rep_points = statistic.rep_points()
         vu, _ = statistic.unit_variance(counts.shape[0])
         vr = float(np.var(rep_points, ddof=1) / n_reps) if n_reps > 1 else 0.0

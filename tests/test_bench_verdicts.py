@@ -183,9 +183,9 @@ def test_calibration_study_small_coverage_and_family_wise_error():
     every interval covers its truth in ≥ 0.85 of simulations (0.95 less 2.9 binomial SEs of 0.034; achieved
     0.925–1.000: AUROC, paired difference and the AUROC of a chance detector at 0.5 by the studentized
     bootstrap, the deployed rates of both calibration designs by the slot bootstrap) and the family-wise
-    rate of any false "beats" among 22 chance detectors is ≤ 0.05 + 3 SEs = 0.15 (achieved 0.0), while one marginal interval
-    per detector excludes 0.5 somewhere in far more simulations (achieved 0.78, asserted ≥ 0.3); the old
-    all-pairs estimator misses the between-gearbox truth more often (achieved coverage 0.85, asserted
+    rate of any false "beats" among 22 chance detectors is ≤ 0.05 + 3 SEs = 0.15 (achieved 0.0), while one
+    marginal interval per detector excludes 0.5 somewhere in far more simulations (achieved 0.78, asserted
+    ≥ 0.3); the old all-pairs estimator misses the between-gearbox truth more often (achieved coverage 0.85, asserted
     ≤ 0.9), so the check can fail."""
     study = _study()
     cell = study.run_cell(24, "dominant", sims=40, n_boot=200)

@@ -159,7 +159,7 @@ class DeployedRate:
             out[r] = hits / N if N else math.nan
         return out
 
-    def unit_variance(self, n_boot: int = 1000, seed: int = 0) -> tuple[float, str]:
+    def unit_variance(self, n_boot: int, seed: int = 0) -> tuple[float, str]:
         """``(V_u, method)``: the unit component of the variance of the rate (mean over repetitions).
 
         **Slot bootstrap** (``method = "slot bootstrap"``).  In one repetition the rate is

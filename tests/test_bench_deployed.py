@@ -7,23 +7,13 @@ estimator) and the Monte Carlo variance of the rate over simulated benchmarks of
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from gearbench.bench import metrics, refit
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _study():
-    spec = importlib.util.spec_from_file_location("calibration_study", ROOT / "experiments" / "calibration_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests._study import calibration_study
 
 
 def _ring(n_units=10, n_folds=5, reps=2, seed=3):
@@ -116,7 +106,7 @@ def test_slot_bootstrap_has_the_variance_of_the_realised_rate():
     Monte Carlo SE of the ratio is about 0.12); the linearised variance, which evaluates a unit's test role and
     calibration role at two different thresholds where they nearly cancel, is far too large (achieved 2.07,
     asserted ≥ 1.5), so the check can fail."""
-    cs = _study()
+    cs = calibration_study()
     n_units, fpr, sims = 24, 0.05, 150
     truth = cs.deployed_truth(0.0, cs.mu_for(0.0), n_units, 1, fpr)[0]
     unit1, y1 = cs._layout(n_units)

@@ -5,24 +5,14 @@ count by plain loops; the study of their calibration (coverage, family-wise erro
 ``experiments/calibration_study.py``, checked here at small sizes.
 """
 
-import importlib.util
 import itertools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from gearbench.bench import metrics, verdicts
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _study():
-    spec = importlib.util.spec_from_file_location("calibration_study", ROOT / "experiments" / "calibration_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from tests._study import calibration_study
 
 
 def _clustered(n_units=9, per=6, seed=0, a=2.0):
@@ -187,7 +177,7 @@ def test_calibration_study_small_coverage_and_family_wise_error():
     marginal interval per detector excludes 0.5 somewhere in far more simulations (achieved 0.78, asserted
     ≥ 0.3); the old all-pairs estimator misses the between-gearbox truth more often (achieved coverage 0.85, asserted
     ≤ 0.9), so the check can fail."""
-    study = _study()
+    study = calibration_study()
     cell = study.run_cell(24, "dominant", sims=40, n_boot=200)
     for name, rate in cell.items():
         if name.startswith("_"):
@@ -254,7 +244,7 @@ def test_calibration_study_refit_regime_family_wise_error():
     rate of any false "beats" among 22 chance detectors is ≤ 0.05 + 3 binomial SEs (0.040) = 0.17 (achieved
     0.067) with the refit component in the band, and far higher without it (achieved 0.53, asserted
     ≥ 0.25), so the check can fail; AUROC and paired-difference coverage ≥ 0.85 (achieved 1.0 and 0.97)."""
-    cell = _study().run_cell(48, "refit", sims=30, n_boot=100)
+    cell = calibration_study().run_cell(48, "refit", sims=30, n_boot=100)
     assert cell["_false_beats"] <= 0.17
     assert cell["_false_beats_units_only"] >= 0.25
     assert cell["auroc"] >= 0.85

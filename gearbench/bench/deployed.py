@@ -221,22 +221,20 @@ class DeployedRate:
                 if not part_tcol.size:
                     continue
                 w_f = part_tcol.size / N
-                t_f = threshold_at_fpr(cal_s, self.fpr)
                 cnt = np.zeros((n_boot, n))
                 slots = np.unique(cal_col)
                 np.add.at(cnt, (rows[:, : slots.size], drawn[:, slots]), 1.0)
                 q_star = weighted_threshold(cs, cnt[:, ccol], self.fpr)
                 Z[:, r] += w_f * rate(q_star)
-                if not disjoint:  # no independent blocks: the test part at the re-set threshold (the re-run)
-                    t_f = q_star
+                # the test part: at the realised threshold (independent blocks), else at the re-set one (the re-run)
+                tau = np.full(n_boot, threshold_at_fpr(cal_s, self.fpr)) if disjoint else q_star
                 cnt[:] = 0.0
                 slots = np.unique(part_tcol)
                 np.add.at(cnt, (rows[:, : slots.size], drawn[:, slots]), 1.0)
                 w = cnt[:, tcol]
                 den = w.sum(axis=1)
-                hits = (w * (ts[None, :] > t_f[:, None])).sum(axis=1) if np.ndim(t_f) else w @ (ts > t_f).astype(float)
-                frac = hits / np.where(den > 0, den, 1.0)
-                Z[:, r] += w_f * np.where(den > 0, frac - rate(t_f), 0.0)
+                frac = (w * (ts[None, :] > tau[:, None])).sum(axis=1) / np.where(den > 0, den, 1.0)
+                Z[:, r] += w_f * np.where(den > 0, frac - rate(tau), 0.0)
         C = np.atleast_2d(np.cov(Z, rowvar=False))
         if C.shape[0] == 1:
             return float(C[0, 0]), "slot bootstrap"

@@ -25,8 +25,8 @@ interval code (:func:`gearbench.bench.refit.score_interval`, :func:`gearbench.be
 the same calls :mod:`gearbench.bench.analysis` makes): AUROC and differences by the studentized unit
 bootstrap on the unbiased U-statistic variance, with three repetitions the refit component in the pivot
 (:mod:`gearbench.bench.ustat`), deployed rates by the slot bootstrap over test and calibration units
-(:meth:`gearbench.bench.deployed.DeployedRate.unit_variance`; with three repetitions its
-between-repetition covariance plus the refit component) on the logit scale.
+(:meth:`gearbench.bench.deployed.DeployedRate.unit_variance`; with three repetitions the variance of
+their mean over units and partitions plus the refit noise beyond the partitions') on the logit scale.
 
 Checked (acceptance: every coverage in [0.93, 0.97], family-wise false "beats" rate ≤ 0.05):
 

@@ -74,8 +74,12 @@ def _loop_variance(unit, y, rep, fold, s, cal, among, fpr, n_units, n_boot, seed
                 mine = np.concatenate([test_rows[int(u)] for u in pick[tslots]])
                 tau = t_f if disjoint else q
                 Z[b, ri] += w_f * (np.mean(s[mr] > q) + np.mean(mine > tau) - np.mean(s[mr] > tau))
-    C = np.atleast_2d(np.cov(Z, rowvar=False))
-    return C[0, 0] if reps.size == 1 else max(C[~np.eye(reps.size, dtype=bool)].mean(), 0.0)
+    # the variance of the mean over repetitions, and a repetition's variance less the covariance of two
+    mean = Z.mean(axis=1)
+    if reps.size == 1:
+        return np.var(mean, ddof=1), 0.0
+    pair = np.mean([np.cov(Z[:, i], Z[:, j])[0, 1] for i in range(reps.size) for j in range(reps.size) if i != j])
+    return np.var(mean, ddof=1), max(np.mean(np.var(Z, axis=0, ddof=1)) - pair, 0.0)
 
 
 @pytest.mark.parametrize("reps", [1, 2])
@@ -89,11 +93,13 @@ def test_slot_bootstrap_matches_the_plain_loop(reps, healthy, design):
     among = ~y if healthy else y
     for fpr in (0.05, 0.2):
         stat = metrics.DeployedRate(s, among, fold, unit, 10, cal, fpr, rep, healthy=healthy)
-        v, method = stat.unit_variance(n_boot=60, seed=4)
+        v, vp, method = stat.unit_variance(n_boot=60, seed=4)
         assert method == "slot bootstrap"
-        assert v == pytest.approx(_loop_variance(unit, y, rep, fold, s, cal, among, fpr, 10, 60, 4), rel=1e-9,
-                                  abs=1e-15)
+        lv, lp = _loop_variance(unit, y, rep, fold, s, cal, among, fpr, 10, 60, 4)
+        assert v == pytest.approx(lv, rel=1e-9, abs=1e-15)
+        assert vp == pytest.approx(lp, rel=1e-9, abs=1e-15)
         assert v > 0
+        assert (vp == 0) == (reps == 1)
         np.testing.assert_allclose(stat.rep_points(), stat.influence()[0])
     with pytest.raises(ValueError, match="n_boot"):
         stat.unit_variance(n_boot=1)

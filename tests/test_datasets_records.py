@@ -73,10 +73,46 @@ def test_km_from_the_stored_crack_matches_the_simulated_one(shard):
                                                    n_slices=SPEC.n_slices), unit.tooth_factors)
     assert len(rows) == len(cracks)                 # one SNR, one draw: record k is case k
     np.testing.assert_allclose(again.km, used.km, rtol=1e-12)
-    recs = simulate(system, stored, SPEC.simulation_settings(), stiffness=again)
     spr = SPEC.samples_per_revolution(3000.0)
-    for k, (rec, r) in enumerate(zip(recs, meta.itertuples(), strict=True)):
+    for k, r in enumerate(meta.itertuples()):
+        # every recording is its own run at its own mean load (a column of the record)
+        rec = simulate(system.with_(load_torque=r.recording_load_nm), [stored[k]], SPEC.simulation_settings(),
+                       stiffness=again.case(k))[0]
         offset = round(float((r.start_angle - rec.angle[0]) / (2 * math.pi) * spr))
         clean = rec.yp[offset:offset + SPEC.revolutions * spr]
         ac = np.linalg.norm(clean - clean.mean())
         assert np.linalg.norm(signals[k] - clean) / ac < 1e-3, k
+
+
+def test_no_two_healthy_recordings_share_a_noise_free_signal(shard):
+    """Item 7 of the verdicts issue: a unit's healthy recordings (one per scenario here) are separate runs at
+    their own mean loads, so they differ by far more than the 80 dB noise (1e-4 of the vibration).  Oracle: the
+    ideal model is linear in the load torque (Km does not depend on it, the forcing and the static state are
+    proportional to it), so each healthy recording is the nominal-load healthy run scaled by its load ratio
+    (to the float32 storage and the noise: 1e-3), and the loads spread as declared (CV 0.02: the 4 ratios
+    within ±10 %, not all equal)."""
+    signals, rows = shard
+    system, _, _ = D.shard_cases(SPEC, 1)
+    healthy = [k for k, r in enumerate(rows) if not r["cracked"]]
+    assert len(healthy) == len(SPEC.scenarios)
+    loads = np.array([rows[k]["recording_load_nm"] for k in healthy])
+    assert np.all(np.abs(loads / 60.0 - 1) < 0.1)
+    assert np.ptp(loads) > 0
+    unit = D.make_unit(SPEC, SPEC.shards()[1][0])
+    ms = D.with_tooth_factors(gb.mesh_stiffness(system, [None], points_per_mesh=SPEC.points_per_mesh,
+                                                n_slices=SPEC.n_slices), unit.tooth_factors)
+    nominal = simulate(system, [None], SPEC.simulation_settings(), stiffness=ms)[0]
+    spr = SPEC.samples_per_revolution(3000.0)
+    for k in healthy:
+        offset = round(float((rows[k]["start_angle"] - nominal.angle[0]) / (2 * math.pi) * spr))
+        x = nominal.yp[offset:offset + SPEC.revolutions * spr] * rows[k]["recording_load_nm"] / 60.0
+        ac = np.linalg.norm(x - x.mean())
+        assert np.linalg.norm(signals[k] - x) / ac < 1e-3, k
+    # distinct loads (the noise-free healthy recordings differ by their load ratio), spread as declared:
+    # log-normal of mean 1 and CV 0.02 (12,000 draws: the sample CV within 10 % of it, ~8 SE)
+    gaps = np.abs(loads[:, None] / loads[None, :] - 1)[~np.eye(loads.size, dtype=bool)]
+    assert gaps.min() > 0
+    many = D.recording_loads(SPEC.model_copy(update={"draws": 1000}), 1) / 60.0
+    assert many.size == 12000
+    assert abs(many.mean() - 1) < 0.002
+    assert abs(many.std() / many.mean() - 0.02) < 0.002

@@ -13,21 +13,27 @@ from gearbench.datasets.units import simulate_shard
 COMMON = {"name": "ideal-ref", "preset": "A", "scenarios": ["uniform"], "depths_mm": [0.0, 0.8], "speeds_rpm": [2400.0],
               "loads_nm": [60.0], "snr_db": [20.0], "draws": 1, "units": 3, "revolutions": 2}
 #: recorded by the simulator before the field tier existed (SIMULATOR_VERSION 6, commit 9339afc): the spec's
-#: content hash and the SHA-256 of shard 1's float32 signals, serial kernel
+#: content hash and the SHA-256 of shard 1's float32 signals, serial kernel, one batched run per shard
 IDEAL_HASH = "971417531ecfe572183318a0d3b910c8ad9856844d2ade8d4f2798808150f985"
 IDEAL_SIGNALS = "8c9ced7fc718cf4d490ef58e377b0c9a6c05fa02ac96393a34c1d8d5ef560aff"
 
 
-def test_ideal_tier_unchanged_bit_for_bit():
-    """The ideal tier's spec hash and a shard's signal bytes equal those recorded before the field tier
-    (so SIMULATOR_VERSION stays): neither the hash input nor the constant-speed simulator changed."""
-    spec = D.DatasetSpec(fs=50000.0, **COMMON)
+def test_ideal_tier_unchanged_bit_for_bit_without_the_recording_load_spread():
+    """Every recording is now its own run at its own mean load (``variability.recording_load_cv``).  At
+    ``recording_load_cv = 0`` the per-recording runs give the bytes recorded before, from one batched run
+    per shard (so the constant-speed simulator and the noise and phase streams did not change); the spec's
+    hash is a new one (the key is in its canonical JSON), so no dataset of the old build is reused, and the
+    default spread changes the signals."""
+    spec = D.DatasetSpec(fs=50000.0, variability={"recording_load_cv": 0.0}, **COMMON)
     assert spec.tier == "ideal"
     assert spec.field is None
-    assert spec.content_hash() == IDEAL_HASH
+    assert spec.content_hash() != IDEAL_HASH
     assert "tier" not in spec.canonical_json()
     sig, _ = simulate_shard(spec, 1, parallel=False)
     assert hashlib.sha256(sig.tobytes()).hexdigest() == IDEAL_SIGNALS
+    spread, rows = simulate_shard(D.DatasetSpec(fs=50000.0, **COMMON), 1, parallel=False)
+    assert not np.array_equal(spread, sig)
+    assert {r["recording_load_nm"] for r in rows} != {60.0}
 
 
 def test_field_tier_declaration():
@@ -72,3 +78,16 @@ def test_field_shard_is_a_pure_function_with_sensor_channels_and_tachometer():
     again, _ = simulate_shard(spec, 0, parallel=False)
     assert np.array_equal(sig, again)
     assert not np.array_equal(sig[0, :n], sig[1, :n])
+
+
+def test_field_recordings_are_separate_runs():
+    """Two healthy recordings of one field shard (two scenarios) are separate runs: their own mean loads,
+    speed profiles (mean speeds differ) and so their own noise-free signals, not one run acquired twice."""
+    spec = D.DatasetSpec(fs=25600.0, tier="field", **{**COMMON, "scenarios": ["uniform", "depth_and_length"]})
+    sig, rows = simulate_shard(spec, 0, parallel=False)
+    healthy = [k for k, r in enumerate(rows) if not r["cracked"]]
+    assert len(healthy) == 2
+    a, b = (rows[k] for k in healthy)
+    assert a["recording_load_nm"] != b["recording_load_nm"]
+    assert a["mean_speed_rpm"] != b["mean_speed_rpm"]
+    assert not np.array_equal(sig[healthy[0]], sig[healthy[1]])

@@ -215,3 +215,22 @@ def test_set_b_and_root_models_give_finite_km():
     m = gb.mesh_stiffness(SYS_A, None, FINE_GRID, points_per_mesh=20, driver="gear")
     assert np.all(np.isfinite(m.km))
     assert replace(SYS_A.pair, driver="gear").driver == "gear"
+
+
+def test_one_case_of_a_mesh_stiffness():
+    """``MeshStiffness.case(c)``: the per-case arrays of case c alone (Km, pair stiffnesses, the crack, the
+    2-D pinion terms), the shared ones unchanged; an index outside the cases is a ValueError naming it."""
+    system = gb.presets.get("A")
+    cracks = [None, gb.Crack(depth=0.8e-3), gb.Crack(depth=1.6e-3)]
+    ms = gb.mesh_stiffness(system, cracks, points_per_mesh=10, n_slices=4)
+    one = ms.case(2)
+    assert one.km.shape == (1, ms.km.shape[1])
+    np.testing.assert_array_equal(one.km[0], ms.km[2])
+    np.testing.assert_array_equal(one.pair_stiffness[0], ms.pair_stiffness[2])
+    assert one.cracks == (cracks[2],)
+    np.testing.assert_array_equal(one.terms["pair"][0], ms.terms["pair"][2])
+    assert one.terms["pair_healthy"] is ms.terms["pair_healthy"]
+    assert one.angle is ms.angle
+    for bad in (3, -1, 1.0, True):
+        with pytest.raises(ValueError, match="case"):
+            ms.case(bad)

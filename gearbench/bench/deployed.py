@@ -159,8 +159,11 @@ class DeployedRate:
             out[r] = hits / N if N else math.nan
         return out
 
-    def unit_variance(self, n_boot: int, seed: int = 0) -> tuple[float, str]:
-        """``(V_u, method)``: the unit component of the variance of the rate (mean over repetitions).
+    def unit_variance(self, n_boot: int, seed: int = 0) -> tuple[float, float, str]:
+        """``(V_u, V_p, method)``: the rate's variance over new units; the partitions' part of a repetition's.
+
+        ``V_u`` is the variance of the rate (mean over repetitions) over new units, ``V_p`` the part of one
+        repetition's variance that the partitions alone cause (0 for one repetition).
 
         **Slot bootstrap** (``method = "slot bootstrap"``).  In one repetition the rate is
 
@@ -193,11 +196,17 @@ class DeployedRate:
           those of the first fold it calibrates (``train+val`` serves only detectors whose scores do not
           depend on the fit, so its scores are the same in every fold).
 
-        One repetition: ``V_u = Var* F̂*``.  Several: the same draws fill every repetition's slots, and
-        ``V_u`` is the mean covariance between the rates of two repetitions (the unit part of the nested
-        model of :mod:`gearbench.bench.refit`, floored at 0); the spread of the per-repetition rates
-        (``V_r``) carries the partition and refit noise, which a per-repetition variance would count a
-        second time.
+        One repetition: ``V_u = Var* F̂*``, ``V_p = 0``.  Several (R): the same draws fill every repetition's
+        slots, each repetition's on its own partition, and ``V_u = Var*(mean_r F̂*_r)``: the units' variance
+        *and* the partitions' (a unit's role changes with the partition; ``= c + (v − c)/R`` with ``v`` the mean
+        variance and ``c`` the mean covariance of two repetitions' rates); ``V_p = v − c`` (floored at 0) is the
+        variance of a repetition about the mean over repetitions that the partitions cause, at fixed scores.
+        The spread ``s²_r`` of the R per-repetition rates holds ``V_p`` plus the refit noise (other models
+        fitted), which the bootstrap, at fixed scores, cannot see; :func:`gearbench.bench.refit.score_interval`
+        adds only the excess, ``max(s²_r − V_p, 0)/R`` (R − 1 degrees of freedom).  The earlier split, ``c``
+        plus ``s²_r/R``, estimated the partition part from the R = 3 rates alone (2 degrees of freedom) and
+        ``c`` was biased low (by 20–25 % at a 1 % FPR, 96 units): the interval of the FPR at 1 % covered 0.90
+        (``experiments/calibration_study.py``, 96 units, ``refit`` regime), 0.96 with this split.
         """
         n = self.n_units
         if n_boot < 2:
@@ -236,9 +245,11 @@ class DeployedRate:
                 frac = (w * (ts[None, :] > tau[:, None])).sum(axis=1) / np.where(den > 0, den, 1.0)
                 Z[:, r] += w_f * np.where(den > 0, frac - rate(tau), 0.0)
         C = np.atleast_2d(np.cov(Z, rowvar=False))
-        if C.shape[0] == 1:
-            return float(C[0, 0]), "slot bootstrap"
-        return max(float(C[~np.eye(C.shape[0], dtype=bool)].mean()), 0.0), "slot bootstrap"
+        R = C.shape[0]
+        if R == 1:
+            return float(C[0, 0]), 0.0, "slot bootstrap"
+        cov = float(C[~np.eye(R, dtype=bool)].mean())
+        return float(C.mean()), max(float(np.diag(C).mean()) - cov, 0.0), "slot bootstrap"
 
     @staticmethod
     def _disjoint_calibration(parts) -> bool:

@@ -49,7 +49,7 @@ from .store import (
     repair_command,
     shard_done,
 )
-from .units import Unit, crack_columns, make_unit, shard_cases, simulate_shard, with_tooth_factors
+from .units import Unit, crack_columns, make_unit, recording_loads, shard_cases, simulate_shard, with_tooth_factors
 
 __all__ = [
     'MAX_GB_ENV',
@@ -71,6 +71,7 @@ __all__ = [
     'load_spec',
     'make_unit',
     'max_dataset_bytes',
+    'recording_loads',
     'repair_command',
     'require_dataset_folder',
     'shard_cases',

@@ -50,7 +50,14 @@ class CrackVariability(BaseModel):
 
 
 class Variability(BaseModel):
-    """Unit-to-unit variability: coefficients of variation of log-normal factors (−) and the crack ranges."""
+    """Variability: coefficients of variation of log-normal factors (−) and the crack ranges.
+
+    Unit to unit: bearings, mesh damping, Young's modulus, tooth-to-tooth stiffness, crack geometry.
+    Recording to recording (every recording is its own simulation, :func:`gearbench.datasets.units.simulate_shard`):
+    ``recording_load_cv``, the spread of a recording's mean load about its shard's nominal load (a rig's load
+    control repeats its set point within a few per cent; a decision, not a thesis number), and the start angle
+    (``random_phase``).  So no two healthy recordings of a unit share a noise-free signal.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     bearing_stiffness_cv: float = Field(0.05, ge=0, le=0.5)
@@ -58,6 +65,7 @@ class Variability(BaseModel):
     mesh_damping_cv: float = Field(0.10, ge=0, le=0.5)
     youngs_modulus_cv: float = Field(0.02, ge=0, le=0.2)
     tooth_stiffness_cv: float = Field(0.01, ge=0, le=0.2)
+    recording_load_cv: float = Field(0.02, ge=0, le=0.2)
     random_phase: bool = True
     crack: CrackVariability = CrackVariability()
 

@@ -134,8 +134,27 @@ def crack_columns(crack, face_width: float, reference_thickness: float, scenario
             "cracked": bool(crack.depth > 0 and wc > 0), **geo}
 
 
+def recording_loads(spec: DatasetSpec, shard: int) -> np.ndarray:
+    """Mean load torque (N m) of every recording of a shard, in record order.
+
+    ``L_k = L0 · f_k``, ``f_k`` log-normal of mean 1 and coefficient of variation
+    ``variability.recording_load_cv`` (from the shard's own stream ``[seed, 104759, shard]``).
+    """
+    load = spec.shards()[shard][2]
+    rng = np.random.default_rng([spec.seed, 104759, shard])
+    return np.array([load * _lognormal(rng, spec.variability.recording_load_cv)
+                     for _ in range(spec.records_per_shard)])
+
+
 def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
-    """Signals (float32, records × samples) and metadata rows of one shard: a pure function."""
+    """Signals (float32, records × samples) and metadata rows of one shard: a pure function.
+
+    Every recording is its own simulation: its (scenario, depth)'s crack on the unit's gears, at its own mean
+    load (:func:`recording_loads`), from its own start angle, with its own noise.  So no two recordings share a
+    noise-free signal, also not the healthy ones of different scenarios (one healthy case per scenario), and
+    a unit's healthy recordings vary as much as a rig's repeated measurements do, not only by the noise.
+    Km is computed once for the shard's cracks (it does not depend on the load).
+    """
     if spec.tier == "field":
         return simulate_field_shard(spec, shard, parallel=parallel)
     from ..dynamics import simulate
@@ -148,7 +167,7 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
     extra = 1 if spec.variability.random_phase else 0
     settings = spec.simulation_settings()
     ms = with_tooth_factors(mesh_stiffness(system, cracks, settings.stiffness), unit.tooth_factors)
-    records = simulate(system, cracks, settings, stiffness=ms, parallel=parallel)
+    loads = recording_loads(spec, shard)
     n_keep = spec.revolutions * spr
     rng = np.random.default_rng([spec.seed, 104729, shard])
     signals = np.empty((spec.records_per_shard, n_keep), dtype=np.float32)
@@ -156,10 +175,13 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
     k = 0
     w = system.pinion.face_width
     ref = presets.get(spec.preset).crack_reference_thickness
-    for (sc, d), crack, rec in zip(labels, cracks, records, strict=True):
+    for c, ((sc, d), crack) in enumerate(zip(labels, cracks, strict=True)):
         physical = crack_columns(crack, w, ref, crack_mod.DEFAULT_ANGLE, unit, system.pinion)
+        ms_c = ms.case(c)
         for snr in spec.snr_db:
             for draw in range(spec.draws):
+                rec = simulate(system.with_(load_torque=float(loads[k])), [crack], settings, stiffness=ms_c,
+                               parallel=parallel)[0]
                 offset = int(rng.integers(0, spr)) if extra else 0
                 x = np.asarray(rec.yp[offset:offset + n_keep], dtype=float)
                 if x.size != n_keep:
@@ -168,6 +190,7 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
                 start_angle = float(rec.angle[offset])
                 rows.append({
                     "shard": shard, "row": k, "unit": unit_index, "speed_rpm": speed, "load_nm": load,
+                    "recording_load_nm": float(loads[k]),
                     "scenario": sc, "progress_mm": d, **physical, "snr_db": snr, "draw": draw,
                     "start_angle": start_angle, "samples_per_rev": spr, "fs": spec.fs,
                 })
@@ -178,12 +201,12 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
 def simulate_field_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
     """Field tier: signals (float32, records × channels·samples) and metadata rows of one shard.
 
-    One dynamics run per shard at a speed and load profile drawn for the shard (every case of the
-    shard shares it, so healthy and cracked differ by the crack only); the unit's gear deviations and
-    housing are drawn from the unit's seed.  Each (SNR, draw) runs the acquisition chain with its
-    own background, electrical noise and pulse jitter and starts at a random sample of the first
-    kept revolution.  A row holds the sensor channels (m/s²) and then the tachometer (V), each
-    ``revolutions × samples_per_rev`` samples.
+    Every recording is its own dynamics run (as in the ideal tier, :func:`simulate_shard`): its crack on the
+    unit's gears at its own mean load (:func:`recording_loads`) and its own speed and load profile (drawn from
+    ``[seed, 104743, shard, k]`` for recording k), then the acquisition chain with its own background,
+    electrical noise and pulse jitter, starting at a random sample of the first kept revolution.  The unit's
+    gear deviations and housing are drawn from the unit's seed (the same in every recording).  A row holds
+    the sensor channels (m/s²) and then the tachometer (V), each ``revolutions × samples_per_rev`` samples.
     """
     from ..sensors import pipeline
 
@@ -195,27 +218,29 @@ def simulate_field_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True
     extra = 1 if spec.variability.random_phase else 0
     settings = spec.simulation_settings()
     ms = with_tooth_factors(mesh_stiffness(system, cracks, settings.stiffness), unit.tooth_factors)
-    fr = pipeline.run(system, cracks, ms, settings, cfg,
-                      np.random.default_rng([spec.seed, 7927, unit_index]),
-                      np.random.default_rng([spec.seed, 104743, shard]), parallel=parallel)
+    loads = recording_loads(spec, shard)
     n_win = spec.revolutions * spr
-    n_adc = fr.accel.shape[-1] // cfg.oversample
-    if n_win + (spr - 1) * extra > n_adc:
-        raise RuntimeError(f"simulated record too short: {n_adc} < {n_win + (spr - 1) * extra} samples")
     rng = np.random.default_rng([spec.seed, 104729, shard])
     n_ch = spec.channels_per_record
     signals = np.empty((spec.records_per_shard, n_ch * n_win), dtype=np.float32)
     names = ",".join([s.name for s in cfg.sensors] + ["tacho"])
-    t = fr.t0 + np.arange(n_adc) / spec.fs
     rows = []
     k = 0
     w = system.pinion.face_width
     ref = presets.get(spec.preset).crack_reference_thickness
     for c, ((sc, d), crack) in enumerate(zip(labels, cracks, strict=True)):
         physical = crack_columns(crack, w, ref, crack_mod.DEFAULT_ANGLE, unit, system.pinion)
+        ms_c = ms.case(c)
         for snr in spec.snr_db:
             for draw in range(spec.draws):
-                acq = pipeline.record(fr, c, cfg, rng, snr)
+                fr = pipeline.run(system.with_(load_torque=float(loads[k])), [crack], ms_c, settings, cfg,
+                                  np.random.default_rng([spec.seed, 7927, unit_index]),
+                                  np.random.default_rng([spec.seed, 104743, shard, k]), parallel=parallel)
+                n_adc = fr.accel.shape[-1] // cfg.oversample
+                if n_win + (spr - 1) * extra > n_adc:
+                    raise RuntimeError(f"simulated record too short: {n_adc} < {n_win + (spr - 1) * extra} samples")
+                t = fr.t0 + np.arange(n_adc) / spec.fs
+                acq = pipeline.record(fr, 0, cfg, rng, snr)
                 offset = int(rng.integers(0, spr)) if extra else 0
                 win = slice(offset, offset + n_win)
                 sig = np.concatenate([acq.channels[:, win].ravel(), acq.tacho[win]])
@@ -224,6 +249,7 @@ def simulate_field_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True
                 sp = fr.profile.speed(tw) * 60.0 / (2 * math.pi)
                 rows.append({
                     "shard": shard, "row": k, "unit": unit_index, "speed_rpm": speed, "load_nm": load,
+                    "recording_load_nm": float(loads[k]),
                     "scenario": sc, "progress_mm": d, **physical, "snr_db": snr, "draw": draw,
                     "start_angle": float(fr.profile.angle(tw[0])), "samples_per_rev": spr, "fs": spec.fs,
                     "tier": "field", "channels": names, "mean_speed_rpm": float(sp.mean()),

@@ -283,6 +283,22 @@ class MeshStiffness:
         """Boolean mask of the nodes at which the cracked tooth is in contact."""
         return np.any(self.active & (self.tooth == 0), axis=1)
 
+    def case(self, c: int) -> MeshStiffness:
+        """Case ``c`` alone, for a simulation of its own (e.g. a recording at its own load).
+
+        The per-case arrays (``km``, ``pair_stiffness``, ``cracks`` and the 2-D terms, shape (cases, phases))
+        keep only row ``c``; everything else is shared.
+        """
+        from dataclasses import replace
+
+        n = self.km.shape[0]
+        if isinstance(c, bool) or not isinstance(c, (int, np.integer)) or not 0 <= c < n:
+            raise ValueError(f"case = {c!r} is outside the allowed range [0, {n - 1}]")
+        sl = slice(int(c), int(c) + 1)
+        terms = {k: (v[sl] if np.ndim(v) == 2 and np.shape(v)[0] == n else v) for k, v in self.terms.items()}
+        cracks = (self.cracks[c],) if len(self.cracks) == n else self.cracks
+        return replace(self, km=self.km[sl], pair_stiffness=self.pair_stiffness[sl], terms=terms, cracks=cracks)
+
     def km_at(self, angle, case: int = 0) -> np.ndarray:
         """Km (N/m) at pinion angles ``angle`` (rad).
 

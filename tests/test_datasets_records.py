@@ -85,12 +85,11 @@ def test_km_from_the_stored_crack_matches_the_simulated_one(shard):
 
 
 def test_no_two_healthy_recordings_share_a_noise_free_signal(shard):
-    """Item 7 of the verdicts issue: a unit's healthy recordings (one per scenario here) are separate runs at
-    their own mean loads, so they differ by far more than the 80 dB noise (1e-4 of the vibration).  Oracle: the
-    ideal model is linear in the load torque (Km does not depend on it, the forcing and the static state are
-    proportional to it), so each healthy recording is the nominal-load healthy run scaled by its load ratio
-    (to the float32 storage and the noise: 1e-3), and the loads spread as declared (CV 0.02: the 4 ratios
-    within ±10 %, not all equal)."""
+    """Item 7 of the verdicts issue: a unit's healthy recordings (one per scenario here) are runs at their own
+    mean loads, so they differ by far more than the 80 dB noise (1e-4 of the vibration): each is the
+    nominal-load healthy run times its load ratio (the ideal model is linear in the load; each recording
+    re-simulated at its own load in the test above is the independent check), to the float32 storage and
+    the noise (1e-3), and the loads spread as declared."""
     signals, rows = shard
     system, _, _ = D.shard_cases(SPEC, 1)
     healthy = [k for k, r in enumerate(rows) if not r["cracked"]]

@@ -149,11 +149,14 @@ def recording_loads(spec: DatasetSpec, shard: int) -> np.ndarray:
 def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
     """Signals (float32, records × samples) and metadata rows of one shard: a pure function.
 
-    Every recording is its own simulation: its (scenario, depth)'s crack on the unit's gears, at its own mean
-    load (:func:`recording_loads`), from its own start angle, with its own noise.  So no two recordings share a
+    Every recording is its own run: its (scenario, depth)'s crack on the unit's gears, at its own mean load
+    (:func:`recording_loads`), from its own start angle, with its own noise.  So no two recordings share a
     noise-free signal, also not the healthy ones of different scenarios (one healthy case per scenario), and
-    a unit's healthy recordings vary as much as a rig's repeated measurements do, not only by the noise.
-    Km is computed once for the shard's cracks (it does not depend on the load).
+    a unit's healthy recordings vary as a rig's repeated measurements do, not only by the noise.  The ideal
+    tier's model is linear in the load torque (Km does not depend on it; the forcing and the static state
+    are proportional to it; no contact loss, Km looked up at the nominal angle), so the run at load ``L_k``
+    is the nominal-load run of its case times ``L_k / L0``, exactly: one batched simulation of the cases,
+    then scaled (``tests/test_datasets_records.py`` re-simulates every recording at its own load).
     """
     if spec.tier == "field":
         return simulate_field_shard(spec, shard, parallel=parallel)
@@ -166,7 +169,10 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
     spr = spec.samples_per_revolution(speed)
     extra = 1 if spec.variability.random_phase else 0
     settings = spec.simulation_settings()
+    if settings.angle_feedback:  # Km at the perturbed angle: no longer linear in the load
+        raise RuntimeError("the ideal tier's load scaling needs angle_feedback = False")
     ms = with_tooth_factors(mesh_stiffness(system, cracks, settings.stiffness), unit.tooth_factors)
+    records = simulate(system, cracks, settings, stiffness=ms, parallel=parallel)
     loads = recording_loads(spec, shard)
     n_keep = spec.revolutions * spr
     rng = np.random.default_rng([spec.seed, 104729, shard])
@@ -175,17 +181,16 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
     k = 0
     w = system.pinion.face_width
     ref = presets.get(spec.preset).crack_reference_thickness
-    for c, ((sc, d), crack) in enumerate(zip(labels, cracks, strict=True)):
+    for (sc, d), crack, rec in zip(labels, cracks, records, strict=True):
         physical = crack_columns(crack, w, ref, crack_mod.DEFAULT_ANGLE, unit, system.pinion)
-        ms_c = ms.case(c)
         for snr in spec.snr_db:
             for draw in range(spec.draws):
-                rec = simulate(system.with_(load_torque=float(loads[k])), [crack], settings, stiffness=ms_c,
-                               parallel=parallel)[0]
                 offset = int(rng.integers(0, spr)) if extra else 0
                 x = np.asarray(rec.yp[offset:offset + n_keep], dtype=float)
                 if x.size != n_keep:
                     raise RuntimeError(f"simulated record too short: {x.size} < {n_keep}")
+                if loads[k] != load:
+                    x = x * (loads[k] / load)
                 signals[k] = add_noise(x, snr, rng).astype(np.float32)
                 start_angle = float(rec.angle[offset])
                 rows.append({

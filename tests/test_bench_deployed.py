@@ -139,3 +139,27 @@ def test_logit_interval_of_a_rate_far_in_the_tail_is_finite():
     assert 0.0 <= lo < 0.01 < hi <= 1.0
     assert math.isfinite(lo)
     assert math.isfinite(hi)
+
+
+def test_no_refit_term_where_the_scores_are_the_same_in_every_repetition():
+    """A detector that is not fitted has the same scores in every repetition: ``scores_fixed``, and the
+    interval is the slot bootstrap's alone (units and partitions), no term from the spread of the
+    repetitions; refitted scores (the ring's, drawn anew per repetition) add the spread beyond the
+    partitions' part."""
+    unit, y, rep, fold, s, cal = _ring(reps=2)
+    refitted = metrics.DeployedRate(s, ~y, fold, unit, 10, cal, 0.2, rep, healthy=True)
+    assert not refitted.scores_fixed
+    n1 = s.size // 2
+    same = np.r_[s[:n1], s[:n1]]  # repetition 1 scores its recordings as repetition 0 does
+    cal_same = {(r, f): (unit[(rep == r) & (fold != f) & ~y], same[(rep == r) & (fold != f) & ~y])
+                for (r, f) in cal}
+    fixed = metrics.DeployedRate(same, ~y, fold, unit, 10, cal_same, 0.2, rep, healthy=True)
+    assert fixed.scores_fixed
+    counts = metrics.UnitBootstrap(np.arange(10), n_boot=50, seed=1).counts
+    point, lo, hi, rp, _ = refit.score_interval(fixed, counts, 2)
+    vu, _vp, _ = fixed.unit_variance(50)
+    assert (lo, hi) == pytest.approx(refit.logit_interval(point, vu, 0.0, 9, 2, 0.05, fixed.n_rows))
+    point, lo, hi, rp, _ = refit.score_interval(refitted, counts, 2)
+    vu, vp, _ = refitted.unit_variance(50)
+    vr = max(float(np.var(rp, ddof=1)) - vp, 0.0) / 2
+    assert (lo, hi) == pytest.approx(refit.logit_interval(point, vu, vr, 9, 2, 0.05, refitted.n_rows))

@@ -86,6 +86,19 @@ class DeployedRate:
                 m = (ri == r) & (fold == f) & among
                 parts.append((ccol[o], _finite("calibration scores", cs)[o], col[m], s[m]))
             self.parts.append(parts)
+        sig = [self._signature(parts) for parts in self.parts]
+        #: the same scores in every repetition (a detector that is not fitted, e.g. a fixed indicator): no
+        #: refit noise, the spread of the repetitions is the partitions' alone
+        self.scores_fixed = all(all(np.array_equal(a, b) for a, b in zip(sig[0], g, strict=True)) for g in sig[1:])
+
+    @classmethod
+    def _signature(cls, parts) -> tuple:
+        """Every unit's test scores and calibration scores of one repetition, in a canonical order."""
+        tc = np.concatenate([p[2] for p in parts])
+        ts = np.concatenate([p[3] for p in parts])
+        cc, cv = cls._unit_calibration(parts)
+        o, oc = np.lexsort((ts, tc)), np.lexsort((cv, cc))
+        return tc[o], ts[o], cc[oc], cv[oc]
 
     @property
     def n_rows(self) -> int:
@@ -203,10 +216,12 @@ class DeployedRate:
         variance of a repetition about the mean over repetitions that the partitions cause, at fixed scores.
         The spread ``s²_r`` of the R per-repetition rates holds ``V_p`` plus the refit noise (other models
         fitted), which the bootstrap, at fixed scores, cannot see; :func:`gearbench.bench.refit.score_interval`
-        adds only the excess, ``max(s²_r − V_p, 0)/R`` (R − 1 degrees of freedom).  The earlier split, ``c``
-        plus ``s²_r/R``, estimated the partition part from the R = 3 rates alone (2 degrees of freedom) and
-        ``c`` was biased low (by 20–25 % at a 1 % FPR, 96 units): the interval of the FPR at 1 % covered 0.90
-        (``experiments/calibration_study.py``, 96 units, ``refit`` regime), 0.96 with this split.
+        adds only the excess, ``max(s²_r − V_p, 0)/R`` (R − 1 degrees of freedom), and nothing where the scores
+        are the same in every repetition (:attr:`scores_fixed`: no refit, so no refit noise; the positive part
+        of a 2-df difference would only widen the interval, to 0.98 for the FPR at 5 % in the study).  The
+        earlier split, ``c`` plus ``s²_r/R``, estimated the partition part from the R = 3 rates alone (2
+        degrees of freedom) and ``c`` was biased low (by 20–25 % at a 1 % FPR, 96 units): the interval of the
+        FPR at 1 % covered 0.90 (``experiments/calibration_study.py``, 96 units, ``refit`` regime).
         """
         n = self.n_units
         if n_boot < 2:

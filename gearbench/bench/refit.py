@@ -135,7 +135,9 @@ def score_interval(statistic, counts: np.ndarray, n_reps: int, alpha: float = 0.
         rep_points = statistic.rep_points()
         vu, vp, _ = statistic.unit_variance(counts.shape[0])  # units and partitions; partitions' part of a rep
         # the refit noise: the spread of the repetitions beyond what the partitions give at fixed scores
-        vr = max(float(np.var(rep_points, ddof=1)) - vp, 0.0) / n_reps if n_reps > 1 else 0.0
+        # (none where every repetition has the same scores: nothing was refitted)
+        refitted = n_reps > 1 and not statistic.scores_fixed
+        vr = max(float(np.var(rep_points, ddof=1)) - vp, 0.0) / n_reps if refitted else 0.0
         point = float(rep_points.mean())
         lo, hi = logit_interval(point, vu, vr, max(n - 1, 1), n_reps, alpha, statistic.n_rows)
         # unit_reps: normal draws of the same variance, for simultaneous bands over such rates

@@ -12,9 +12,12 @@ from gearbench.bench import featurize
 from gearbench.bench.signals_input import tsa_matrix
 
 IDEAL = {"name": "ideal-pin", "preset": "A", "scenarios": ["uniform"], "depths_mm": [0.0, 0.8], "speeds_rpm": [2400.0],
-         "loads_nm": [60.0], "snr_db": [20.0], "draws": 1, "units": 3, "revolutions": 2, "fs": 50000.0}
+         "loads_nm": [60.0], "snr_db": [20.0], "draws": 1, "units": 3, "revolutions": 2, "fs": 50000.0,
+         "variability": {"recording_load_cv": 0.0}}
 #: recorded at commit 8691704 (before field-tier features existed): SHA-256 of the float64 feature table, of
-#: its column names, and of the float32 synchronous residuals (512 points per revolution) of IDEAL
+#: its column names, and of the float32 synchronous residuals (512 points per revolution) of IDEAL (without
+#: the recording-to-recording load spread, added since, the signals are those of that commit bit for bit:
+#: tests/test_sensors_datasets.py)
 IDEAL_TABLE = "abf4843562bc5ba3146169ebf73e3b190959ac078276a446174fe153d8c78303"
 IDEAL_COLUMNS = "db55791df4f458765c83c90cb1a67c9a4c979e5d90ec982b33c323ab6c679002"
 IDEAL_TSA = "00844455261c61b82f5dd269dde4fa3c7e3682883920181e20a0e5900fec8333"

@@ -8,6 +8,11 @@ canonical JSON); the Km figures are compared at rtol 1e-12, far above the round-
 (~1e-15) and far below the change of any grid setting (a coarser grid moves the mean Km by ~2e-2).
 A failure here means cached datasets, feature banks and result records would no longer be found: bump
 ``SIMULATOR_VERSION`` on purpose, or find the change.
+
+One change on purpose since: ``variability.recording_load_cv`` (every recording its own run at its own
+mean load, issue 22 item 7) entered the dataset spec, so every dataset key changed.  The hashes recorded
+before stay, checked on the canonical JSON without that one key (so nothing else in a key changed); the
+new keys are pinned beside them (recorded at the commit that added the key).
 """
 
 from __future__ import annotations
@@ -44,6 +49,24 @@ DEFAULT_JSON = ('{"accuracy_check":"representative","angle_feedback":false,"drop
 DATASETS = {
     ("quick.toml", "quick"): "1f811e26de34fda17131001e29013ae8156157c5d669b501ca652f382b102183",
 }
+#: the same with ``recording_load_cv`` in the spec
+DATASETS_NOW = {
+    ("quick.toml", "quick"): "c69fa4325462bf9576679bac0de89bfaf094fbee00d3b608f937fb45f79b2e35",
+}
+OLD_LEADERBOARD_NOW = {"main": "261f371b7bdb71764646b0b60a7f75e5a6ff1a5d50c7526199e0da798aa3562c",
+                       "monitoring": "bdb36d2a8de2e93b168ecb0251d724a9ccc8ed6f86c16b3e54fade66ffba1a6f"}
+
+
+def _hash_before_recording_load(spec) -> str:
+    """The content hash of ``spec`` as it was before ``variability.recording_load_cv`` existed."""
+    import hashlib
+    import json
+
+    d = json.loads(spec.canonical_json())
+    del d["variability"]["recording_load_cv"]
+    h = hashlib.sha256(json.dumps(d, sort_keys=True, separators=(",", ":")).encode())
+    h.update(spec.simulation_settings().digest().encode())
+    return h.hexdigest()
 #: the simulation settings digest of the datasets above and of OLD_LEADERBOARD
 DATASET_SIMULATION = "8e99bab9691f0afdd13c6f125828d6eb6a6fadf3183c98eb21ebe940b9e9ade7"
 
@@ -79,7 +102,8 @@ def test_shipped_dataset_hashes(config, name):
 
     path = next(iter(sorted(ROOT.glob(f"gearbench/**/{config}"))))
     spec = load_config(path).datasets[name]
-    assert spec.content_hash() == DATASETS[config, name]
+    assert _hash_before_recording_load(spec) == DATASETS[config, name]
+    assert spec.content_hash() == DATASETS_NOW[config, name]
     assert spec.simulation_settings().digest() == DATASET_SIMULATION
 
 
@@ -87,19 +111,22 @@ def test_shipped_dataset_hashes(config, name):
 def test_earlier_leaderboard_dataset_hashes(name):
     fields, digest = OLD_LEADERBOARD[name]
     spec = DatasetSpec(name=name, **fields)
-    assert spec.content_hash() == digest
+    assert _hash_before_recording_load(spec) == digest
+    assert spec.content_hash() == OLD_LEADERBOARD_NOW[name]
     assert spec.simulation_settings().digest() == DATASET_SIMULATION
 
 
 def test_spec_defaults_and_field_tier_hashes():
     minimal = DatasetSpec(name="m", scenarios=["uniform"], depths_mm=[0, 1], speeds_rpm=[3000.0], loads_nm=[60.0],
                           snr_db=[20.0])
-    assert minimal.content_hash() == "80d7f6abbb543d751d06e7f0bfd41a8b0f66f0bf732da2d2369ca72a2d3b3cf5"
+    assert _hash_before_recording_load(minimal) == "80d7f6abbb543d751d06e7f0bfd41a8b0f66f0bf732da2d2369ca72a2d3b3cf5"
+    assert minimal.content_hash() == "e1d727848a8eac06fd6e1eebbbf0cf3a1d30c6101b8076142a2743cb533f20c3"
     assert '"fs":50000.0' in minimal.canonical_json()
     assert '"n_slices":10,"name":"m","points_per_mesh":25,"preset":"A","revolutions":3,' in minimal.canonical_json()
     field = DatasetSpec(name="f", scenarios=["uniform"], depths_mm=[0, 1], speeds_rpm=[1536.0], loads_nm=[60.0],
                         snr_db=[20.0], fs=25600.0, tier="field")
-    assert field.content_hash() == "102d445de75a952e192fbcc763f293db9d46297463c1b35a4f3771a4317ee007"
+    assert _hash_before_recording_load(field) == "102d445de75a952e192fbcc763f293db9d46297463c1b35a4f3771a4317ee007"
+    assert field.content_hash() == "0109778c1f49af0f495ebcec5cb78cc345ed93600069261e32c4941d541bd017"
     assert field.simulation_settings().digest() == "bb9db6e2ab0c799931a638c6cfa9ebf96d1d6107c9401ca6558e8ecbe1a938b3"
 
 

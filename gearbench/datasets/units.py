@@ -189,8 +189,7 @@ def simulate_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True):
                 x = np.asarray(rec.yp[offset:offset + n_keep], dtype=float)
                 if x.size != n_keep:
                     raise RuntimeError(f"simulated record too short: {x.size} < {n_keep}")
-                if loads[k] != load:
-                    x = x * (loads[k] / load)
+                x = x * (loads[k] / load)  # the linear model at the recording's load (exactly x at CV 0)
                 signals[k] = add_noise(x, snr, rng).astype(np.float32)
                 start_angle = float(rec.angle[offset])
                 rows.append({
@@ -244,13 +243,12 @@ def simulate_field_shard(spec: DatasetSpec, shard: int, *, parallel: bool = True
                 n_adc = fr.accel.shape[-1] // cfg.oversample
                 if n_win + (spr - 1) * extra > n_adc:
                     raise RuntimeError(f"simulated record too short: {n_adc} < {n_win + (spr - 1) * extra} samples")
-                t = fr.t0 + np.arange(n_adc) / spec.fs
                 acq = pipeline.record(fr, 0, cfg, rng, snr)
                 offset = int(rng.integers(0, spr)) if extra else 0
                 win = slice(offset, offset + n_win)
                 sig = np.concatenate([acq.channels[:, win].ravel(), acq.tacho[win]])
                 signals[k] = sig.astype(np.float32)
-                tw = t[win]
+                tw = fr.t0 + np.arange(offset, offset + n_win) / spec.fs  # the window's ADC sample times
                 sp = fr.profile.speed(tw) * 60.0 / (2 * math.pi)
                 rows.append({
                     "shard": shard, "row": k, "unit": unit_index, "speed_rpm": speed, "load_nm": load,
